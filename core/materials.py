@@ -1,0 +1,141 @@
+"""Material categories: their physical parameters, tile sizes and how to guess one.
+
+The paper takes reflectance from a material database because a category fixes
+it far better than it fixes colour; this table is that database. Parameters
+are Principled BSDF inputs.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MaterialCategory:
+    name: str
+    label: str
+    roughness: float
+    metallic: float = 0.0
+    sheen: float = 0.0
+    transmission: float = 0.0
+    coat: float = 0.0
+    tile_size_m: float = 1.0  # real-world width of one swatch when nothing better is known
+    keywords: tuple = field(default=())
+
+
+# Keywords are matched as word prefixes in material, texture and group names,
+# in the languages the Sweet Home 3D designers used (en, es, fr, it, de, pt).
+CATEGORIES = (
+    MaterialCategory("wood", "Wood", 0.55, coat=0.1, tile_size_m=1.0,
+                     keywords=("wood", "madera", "bois", "legno", "holz", "oak", "roble", "walnut", "nogal",
+                               "pine", "pino", "cherry", "beech", "haya", "maple", "teak", "mahogany", "plank",
+                               "parquet", "parquet", "veneer", "chipboard", "plywood", "bamboo", "cork", "tatami",
+                               "timber", "wenge", "birch", "madeira")),
+    MaterialCategory("fabric", "Fabric", 0.9, sheen=0.6, tile_size_m=0.5,
+                     keywords=("fabric", "tela", "tissu", "tessuto", "stoff", "cloth", "textil", "linen", "cotton",
+                               "algodon", "velvet", "terciopelo", "cushion", "cojin", "coussin", "cuscino", "pillow",
+                               "almohad", "oreiller", "sheet", "sabana", "drap", "lenzuol", "blanket", "manta",
+                               "duvet", "quilt", "edredon", "curtain", "cortina", "rideau", "tenda", "upholster",
+                               "tapiz", "wool", "lana", "denim", "silk", "seda")),
+    MaterialCategory("leather", "Leather", 0.45, coat=0.2, tile_size_m=0.5,
+                     keywords=("leather", "cuero", "piel", "cuir", "pelle", "leder", "couro", "skai")),
+    MaterialCategory("metal", "Metal", 0.3, metallic=1.0, tile_size_m=0.5,
+                     keywords=("metal", "steel", "acero", "acier", "acciaio", "stahl", "chrome", "cromo", "iron",
+                               "hierro", "ferro", "eisen", "alumin", "brass", "laton", "bronze", "bronce",
+                               "copper", "cobre", "gold", "oro", "silver", "plata", "inox", "nickel", "zinc",
+                               "foil", "rust", "diamondplate", "corrugated", "chainmail")),
+    MaterialCategory("stone", "Stone / marble", 0.35, tile_size_m=1.0,
+                     keywords=("marble", "marmol", "marbre", "marmo", "granite", "granito", "stone", "piedra",
+                               "pierre", "pietra", "stein", "onyx", "travertin", "terrazzo", "slate", "pizarra",
+                               "quartz", "cuarzo", "rock")),
+    MaterialCategory("tile", "Tile", 0.25, coat=0.3, tile_size_m=1.0,
+                     keywords=("tile", "azulejo", "baldosa", "carrelage", "piastrell", "fliese", "mosaic",
+                               "mosaico", "ceramic", "ceramica", "porcelain", "porcelana", "terracotta",
+                               "glazed")),
+    MaterialCategory("carpet", "Carpet / rug", 1.0, sheen=0.3, tile_size_m=1.0,
+                     keywords=("carpet", "alfombra", "tapis", "tappeto", "teppich", "rug", "moqueta", "felpudo")),
+    MaterialCategory("plastic", "Plastic", 0.4, tile_size_m=0.5,
+                     keywords=("plastic", "plastico", "plastique", "plastica", "kunststoff", "rubber", "goma",
+                               "caucho", "vinyl", "acrylic", "acrilico", "pvc", "lacquer", "laca")),
+    MaterialCategory("glass", "Glass", 0.05, transmission=1.0, tile_size_m=1.0,
+                     keywords=("glass", "vidrio", "cristal", "verre", "vetro", "glas", "mirror", "espejo",
+                               "miroir", "specchio", "spiegel", "window", "ventana")),
+    MaterialCategory("paint", "Paint / plaster", 0.7, tile_size_m=2.0,
+                     keywords=("paint", "pintura", "peinture", "vernice", "farbe", "plaster", "yeso", "platre",
+                               "intonaco", "putz", "stucco", "estuco", "wall", "pared", "parete", "wand",
+                               "ceiling", "techo", "plafond", "soffitto", "clay", "arcilla")),
+    MaterialCategory("wallpaper", "Wallpaper", 0.8, tile_size_m=0.7,
+                     keywords=("wallpaper", "papel pintado", "papier peint", "carta da parati", "paper",
+                               "papel", "papier", "carta", "cardboard", "carton")),
+    MaterialCategory("concrete", "Concrete / brick", 0.85, tile_size_m=2.0,
+                     keywords=("concrete", "hormigon", "beton", "cemento", "cement", "brick", "ladrillo", "brique",
+                               "mattone", "ziegel")),
+)
+
+BY_NAME = {c.name: c for c in CATEGORIES}
+NAMES = tuple(c.name for c in CATEGORIES)
+DEFAULT_CATEGORY = "paint"
+
+
+def category(name: str) -> MaterialCategory:
+    try:
+        return BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"unknown material category {name!r}; known: {', '.join(NAMES)}") from None
+
+
+def _words(text: str) -> list[str]:
+    # Split camelCase and separators so 'WoodFloor_02' reads as 'wood floor 02'.
+    text = re.sub(r"([a-z])([A-Z])", r"\1 \2", text)
+    return [w for w in re.split(r"[^a-zA-Z\u00c0-\u024f]+", text.lower()) if w]
+
+
+def _strip_accents(word: str) -> str:
+    table = str.maketrans("áàâäãéèêëíìîïóòôöõúùûüñç", "aaaaaeeeeiiiiooooouuuunc")
+    return word.translate(table)
+
+
+def guess_from_names(*names: str) -> str | None:
+    """The category whose keywords the names mention, or None.
+
+    Earlier names win over later ones, so pass the most specific first (a
+    texture file name before a material name before an object name); within
+    one name the longest keyword wins, so 'wallpaper' beats 'wall'.
+    """
+    for text in names:
+        if not text:
+            continue
+        words = [_strip_accents(w) for w in _words(text)]
+        joined = " ".join(words)
+        best, best_len = None, 0
+        for cat in CATEGORIES:
+            for key in cat.keywords:
+                hit = key in joined if " " in key else any(w.startswith(key) for w in words)
+                if hit and len(key) > best_len:
+                    best, best_len = cat.name, len(key)
+        if best:
+            return best
+    return None
+
+
+def guess_category(*names: str, color=None, metallic: float = 0.0, transmission: float = 0.0,
+                   alpha: float = 1.0) -> str:
+    """Best guess of a material's category from its names and its shading values.
+
+    Names decide when they say something; otherwise shading does (a metallic
+    material is metal, a transparent one glass); otherwise paint, the category
+    whose swatches are closest to a flat colour.
+    """
+    by_name = guess_from_names(*names)
+    if by_name:
+        return by_name
+    if metallic >= 0.5:
+        return "metal"
+    if transmission >= 0.5 or alpha < 0.5:
+        return "glass"
+    if color is not None and float(np.ptp(np.asarray(color)[:3])) < 0.02 and float(np.mean(color[:3])) > 0.9:
+        return "paint"
+    return DEFAULT_CATEGORY

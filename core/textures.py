@@ -1,0 +1,142 @@
+"""The texture library: loading it safely and retrieving swatches by palette.
+
+On disk (built by tools/build_textures.py) a library is a folder with
+`library.json` (schema below), `images/` and `ATTRIBUTION.md`:
+
+    {"schema": "furniture_colorizer.textures", "schema_version": 1,
+     "swatches": [{"id": "acg-wood-014", "category": "wood",
+                   "palette": {"colors": ["#A1B2C3", ...5], "weights": [...5]},
+                   "tile_size_m": 1.0, "image": "images/acg-wood-014.jpg",
+                   "source": "...", "licence": "CC0-1.0", "attribution": "..."}]}
+
+Only JSON is parsed; nothing in a library can execute code.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import materials
+from .errors import PaletteError, TextureLibraryError
+from .palette import DEFAULT_SPACE, PALETTE_SIZE, Palette, palette_distances
+
+SCHEMA = "furniture_colorizer.textures"
+SCHEMA_VERSION = 1
+TOP_M = 10
+
+
+@dataclass(frozen=True)
+class Swatch:
+    id: str
+    category: str
+    palette: Palette
+    tile_size_m: float
+    image_path: Path
+    source: str
+    licence: str
+    attribution: str
+
+
+@dataclass(frozen=True)
+class Match:
+    swatch: Swatch
+    distance: float
+
+
+class TextureLibrary:
+    def __init__(self, swatches: list[Swatch], root: Path):
+        if not swatches:
+            raise TextureLibraryError(f"the texture library in {root} has no swatches")
+        self.root = root
+        self.swatches = swatches
+        self.by_id = {s.id: s for s in swatches}
+        self._colors = np.stack([s.palette.colors for s in swatches])
+        self._weights = np.stack([s.palette.weights for s in swatches])
+        cats = np.array([s.category for s in swatches])
+        self._index = {c: np.flatnonzero(cats == c) for c in materials.NAMES}
+
+    @staticmethod
+    def load(root: str | Path) -> "TextureLibrary":
+        root = Path(root)
+        index = root / "library.json"
+        if not index.is_file():
+            raise TextureLibraryError(f"no texture library at {root} (library.json is missing)")
+        try:
+            data = json.loads(index.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise TextureLibraryError(f"the texture library index {index} is corrupt: {exc}") from None
+        if not isinstance(data, dict) or data.get("schema") != SCHEMA:
+            raise TextureLibraryError(f"{index} is not a texture library index")
+        if data.get("schema_version") != SCHEMA_VERSION:
+            raise TextureLibraryError(
+                f"{index} has schema version {data.get('schema_version')}, this extension reads {SCHEMA_VERSION}"
+            )
+        swatches = []
+        try:
+            for entry in data["swatches"]:
+                if entry["category"] not in materials.BY_NAME:
+                    raise TextureLibraryError(f"swatch {entry['id']} has unknown category {entry['category']!r}")
+                swatches.append(
+                    Swatch(
+                        id=str(entry["id"]),
+                        category=entry["category"],
+                        palette=Palette.from_json(entry["palette"]),
+                        tile_size_m=float(entry["tile_size_m"]),
+                        image_path=root / entry["image"],
+                        source=str(entry["source"]),
+                        licence=str(entry["licence"]),
+                        attribution=str(entry.get("attribution", "")),
+                    )
+                )
+        except (KeyError, TypeError, ValueError, PaletteError) as exc:
+            raise TextureLibraryError(f"the texture library index {index} is corrupt: {exc!r}") from None
+        return TextureLibrary(swatches, root)
+
+    def categories(self) -> dict[str, int]:
+        return {c: len(ix) for c, ix in self._index.items() if len(ix)}
+
+    def top_matches(self, query: np.ndarray, category: str, m: int = TOP_M,
+                    space: str = DEFAULT_SPACE) -> list[Match]:
+        """The `m` swatches of `category` nearest to the query palette by D (equation 2)."""
+        idx = self._index.get(category)
+        if idx is None:
+            raise TextureLibraryError(f"unknown material category {category!r}")
+        if len(idx) == 0:
+            raise TextureLibraryError(f"the texture library has no {category} swatches")
+        query = np.asarray(query, dtype=np.float64).reshape(-1, 3)
+        dist = palette_distances(query, self._colors[idx], space)
+        order = np.argsort(dist, kind="stable")[:m]
+        return [Match(self.swatches[idx[i]], float(dist[i])) for i in order]
+
+    def nearest_to_color(self, color: np.ndarray, category: str, m: int = TOP_M,
+                         space: str = DEFAULT_SPACE) -> list[Match]:
+        """Swatches of `category` whose palette, weighted by bin size, lies nearest one colour.
+
+        Equation 2 with a single query colour would favour swatches that merely
+        contain the colour somewhere; weighting by the bins asks that most of
+        the swatch has it.
+        """
+        idx = self._index.get(category)
+        if idx is None or len(idx) == 0:
+            raise TextureLibraryError(f"the texture library has no {category} swatches")
+        from .palette import to_space
+
+        q = to_space(np.asarray(color, dtype=np.float64).reshape(1, 3), space)
+        c = to_space(self._colors[idx], space)
+        dist = (np.linalg.norm(c - q[None], axis=-1) * self._weights[idx]).sum(axis=1)
+        dist = dist / np.maximum(self._weights[idx].sum(axis=1), 1e-9) * PALETTE_SIZE
+        order = np.argsort(dist, kind="stable")[:m]
+        return [Match(self.swatches[idx[i]], float(dist[i])) for i in order]
+
+
+def choose(matches: list[Match], *, randomize: bool = False, seed: int = 0) -> Match:
+    """The best match, or with `randomize` a seeded pick among the top M for variety."""
+    if not matches:
+        raise TextureLibraryError("no swatch matches")
+    if not randomize:
+        return matches[0]
+    return matches[int(np.random.default_rng(seed).integers(len(matches)))]
