@@ -1,0 +1,41 @@
+# Two commands on a fresh machine: `make demo` and `make test`. Each sets up
+# what it needs (an idempotent .venv on Python 3.11) first.
+PYTHON311 ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+SH3D := .cache/sh3d
+BLENDER_EXT := $(VENV)/lib/python3.11/site-packages/bpy/5.0/scripts/addons_core/bl_pkg/cli/blender_ext.py
+
+.PHONY: setup test demo bench textures sh3d zip clean
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt
+	test -x $(PY) || $(PYTHON311) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.txt
+	touch $(STAMP)
+
+test: setup
+	$(PY) -m pytest -q
+
+demo: setup
+	$(PY) tools/demo.py --out out/demo.png
+
+bench: setup
+	$(PY) tools/bench.py --out reports/bench.json
+
+# Rebuilds the texture library in database/textures from the real swatches.
+sh3d:
+	tools/fetch_sweethome3d.sh $(SH3D)
+
+textures: setup sh3d
+	$(PY) tools/build_textures.py --sh3d $(SH3D) --out database/textures --report reports/textures.json
+
+zip: setup
+	mkdir -p dist
+	$(PY) $(BLENDER_EXT) build --source-dir . --output-dir dist
+
+clean:
+	rm -rf out dist .pytest_cache

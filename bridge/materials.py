@@ -1,0 +1,144 @@
+"""The material writer: swatch materials, slot and per-part assignment, and restore.
+
+Every swatch becomes one material, found again by its id, so repeating an
+action reuses datablocks instead of piling them up. Before the first change to
+an object its slots and polygon material indices are remembered, so "Restore
+original materials" puts back exactly what it had.
+"""
+
+import bpy
+import numpy as np
+
+from ..core import materials as core_materials
+from . import uv
+
+SWATCH_KEY = "fcol_swatch_id"
+ORIGINAL_INDEX_ATTRIBUTE = "fcol_original_material_index"
+
+
+def _find_swatch_material(swatch_id):
+    for mat in bpy.data.materials:
+        if mat.get(SWATCH_KEY) == swatch_id and mat.library is None:
+            return mat
+    return None
+
+
+def _load_image(path):
+    image = bpy.data.images.load(str(path), check_existing=True)
+    return image
+
+
+def swatch_material(swatch):
+    """The material of a swatch: its image tiled at real-world size on a Principled BSDF."""
+    mat = _find_swatch_material(swatch.id)
+    if mat is not None:
+        return mat
+    params = core_materials.category(swatch.category)
+    mat = bpy.data.materials.new(f"FCOL {swatch.id}")
+    mat[SWATCH_KEY] = swatch.id
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
+    coords = nodes.new("ShaderNodeUVMap")
+    coords.uv_map = uv.UV_LAYER
+    coords.location = (-900, 300)
+    scale = nodes.new("ShaderNodeVectorMath")
+    scale.operation = "SCALE"
+    scale.inputs["Scale"].default_value = 1.0 / max(swatch.tile_size_m, 1e-3)
+    scale.location = (-700, 300)
+    tex = nodes.new("ShaderNodeTexImage")
+    tex.image = _load_image(swatch.image_path)
+    tex.location = (-500, 300)
+    links.new(coords.outputs["UV"], scale.inputs[0])
+    links.new(scale.outputs["Vector"], tex.inputs["Vector"])
+    links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+    bsdf.inputs["Roughness"].default_value = params.roughness
+    bsdf.inputs["Metallic"].default_value = params.metallic
+    bsdf.inputs["Sheen Weight"].default_value = params.sheen
+    bsdf.inputs["Transmission Weight"].default_value = params.transmission
+    bsdf.inputs["Coat Weight"].default_value = params.coat
+    mat.diffuse_color = (*swatch.palette.colors[0], 1.0)  # what the solid viewport shows
+    return mat
+
+
+def remember_originals(obj):
+    """Record the object's slots and polygon indices once, before its first change."""
+    state = obj.fcol
+    if state.has_originals:
+        return
+    state.originals.clear()
+    for slot, data_material in zip(obj.material_slots, obj.data.materials):
+        item = state.originals.add()
+        item.material = slot.material
+        item.data_material = data_material
+        item.link = slot.link
+    mesh = obj.data
+    indices = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("material_index", indices)
+    attr = mesh.attributes.get(ORIGINAL_INDEX_ATTRIBUTE) or mesh.attributes.new(
+        ORIGINAL_INDEX_ATTRIBUTE, "INT", "FACE"
+    )
+    attr.data.foreach_set("value", indices)
+    state.has_originals = True
+
+
+def assign_slot(obj, slot_index, material):
+    """Put a material on one material slot of the object, keeping the slot's link."""
+    remember_originals(obj)
+    uv.ensure_uv_layer(obj)
+    if not obj.material_slots:
+        obj.data.materials.append(None)
+    obj.material_slots[slot_index].material = material
+
+
+def assign_parts(obj, polygon_part, part_materials):
+    """One slot per part: polygon i gets the material of part `polygon_part[i]`."""
+    remember_originals(obj)
+    uv.ensure_uv_layer(obj)
+    mesh = obj.data
+    mesh.materials.clear()
+    for mat in part_materials:
+        mesh.materials.append(mat)
+    for slot in obj.material_slots:
+        slot.link = "DATA"
+    mesh.polygons.foreach_set("material_index", np.asarray(polygon_part, dtype=np.int32))
+    mesh.update()
+
+
+def restore_originals(obj) -> bool:
+    """Put back the slots and polygon indices recorded before the first change."""
+    state = obj.fcol
+    if not state.has_originals:
+        return False
+    mesh = obj.data
+    mesh.materials.clear()
+    for item in state.originals:
+        mesh.materials.append(item.data_material)
+    for slot, item in zip(obj.material_slots, state.originals):
+        if item.link == "OBJECT":
+            slot.link = "OBJECT"
+            slot.material = item.material
+        else:
+            slot.link = "DATA"
+    attr = mesh.attributes.get(ORIGINAL_INDEX_ATTRIBUTE)
+    if attr is not None:
+        indices = np.empty(len(mesh.polygons), dtype=np.int32)
+        attr.data.foreach_get("value", indices)
+        mesh.attributes.remove(attr)
+        mesh.polygons.foreach_set("material_index", indices)
+    uv.remove_uv_layer(obj)
+    state.originals.clear()
+    state.slots.clear()
+    state.has_originals = False
+    mesh.update()
+    return True
+
+
+def purge_unused_swatch_materials():
+    """Remove swatch materials (and their images) that nothing uses any more."""
+    for mat in [m for m in bpy.data.materials if SWATCH_KEY in m and m.users == 0]:
+        images = [n.image for n in mat.node_tree.nodes if n.type == "TEX_IMAGE" and n.image] if mat.node_tree else []
+        bpy.data.materials.remove(mat)
+        for image in images:
+            if image.users == 0:
+                bpy.data.images.remove(image)
