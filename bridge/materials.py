@@ -16,6 +16,21 @@ SWATCH_KEY = "fcol_swatch_id"
 ORIGINAL_INDEX_ATTRIBUTE = "fcol_original_material_index"
 
 
+def enable_nodes(mat):
+    # Blender 5 always shades with nodes and deprecates the switch; 4.2 needs it.
+    if bpy.app.version < (5, 0, 0):
+        mat.use_nodes = True
+
+
+def node_tree(mat):
+    """The material's shader nodes when they are what renders it, else None."""
+    if mat is None or mat.node_tree is None:
+        return None
+    if bpy.app.version < (5, 0, 0) and not mat.use_nodes:
+        return None
+    return mat.node_tree
+
+
 def _find_swatch_material(swatch_id):
     for mat in bpy.data.materials:
         if mat.get(SWATCH_KEY) == swatch_id and mat.library is None:
@@ -36,7 +51,7 @@ def swatch_material(swatch):
     params = core_materials.category(swatch.category)
     mat = bpy.data.materials.new(f"FCOL {swatch.id}")
     mat[SWATCH_KEY] = swatch.id
-    mat.use_nodes = True
+    enable_nodes(mat)
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
     coords = nodes.new("ShaderNodeUVMap")
@@ -52,13 +67,43 @@ def swatch_material(swatch):
     links.new(coords.outputs["UV"], scale.inputs[0])
     links.new(scale.outputs["Vector"], tex.inputs["Vector"])
     links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+    _set_physical(bsdf, params)
+    # What the solid viewport shows; material colours are linear.
+    mat.diffuse_color = (*[_srgb_to_linear(c) for c in swatch.palette.colors[0]], 1.0)
+    return mat
+
+
+def flat_material(category, color):
+    """A plain material of a category in one colour, for categories without swatches."""
+    from ..core.palette import to_hex
+
+    key = f"flat-{category}-{to_hex(color)[1:]}"
+    mat = _find_swatch_material(key)
+    if mat is not None:
+        return mat
+    params = core_materials.category(category)
+    mat = bpy.data.materials.new(f"FCOL {key}")
+    mat[SWATCH_KEY] = key
+    enable_nodes(mat)
+    bsdf = next(n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    _set_physical(bsdf, params)
+    linear = [_srgb_to_linear(c) for c in color]
+    bsdf.inputs["Base Color"].default_value = (*linear, 1.0)
+    mat.diffuse_color = (*linear, 1.0)
+    return mat
+
+
+def _srgb_to_linear(c):
+    c = float(c)
+    return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+
+
+def _set_physical(bsdf, params):
     bsdf.inputs["Roughness"].default_value = params.roughness
     bsdf.inputs["Metallic"].default_value = params.metallic
     bsdf.inputs["Sheen Weight"].default_value = params.sheen
     bsdf.inputs["Transmission Weight"].default_value = params.transmission
     bsdf.inputs["Coat Weight"].default_value = params.coat
-    mat.diffuse_color = (*swatch.palette.colors[0], 1.0)  # what the solid viewport shows
-    return mat
 
 
 def remember_originals(obj):
@@ -137,7 +182,8 @@ def restore_originals(obj) -> bool:
 def purge_unused_swatch_materials():
     """Remove swatch materials (and their images) that nothing uses any more."""
     for mat in [m for m in bpy.data.materials if SWATCH_KEY in m and m.users == 0]:
-        images = [n.image for n in mat.node_tree.nodes if n.type == "TEX_IMAGE" and n.image] if mat.node_tree else []
+        tree = node_tree(mat)
+        images = [n.image for n in tree.nodes if n.type == "TEX_IMAGE" and n.image] if tree else []
         bpy.data.materials.remove(mat)
         for image in images:
             if image.users == 0:

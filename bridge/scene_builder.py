@@ -63,6 +63,8 @@ def build_room(description_path) -> list[bpy.types.Object]:
         objects.append(add_furniture(item, path.parent))
     add_camera(width, depth, height)
     add_lights(width, depth, height)
+    # Refresh matrix_world, which callers (and tests) read right after building.
+    bpy.context.view_layer.update()
     return objects
 
 
@@ -139,15 +141,17 @@ def add_furniture(item: dict, base_dir: Path) -> bpy.types.Object:
 
 def import_obj_as_one(filepath: Path, name: str) -> bpy.types.Object:
     """Import an OBJ (Y-up, centimetres) and join its pieces into one mesh object."""
-    before = set(bpy.data.objects)
-    bpy.ops.wm.obj_import(
+    options = dict(
         filepath=str(filepath),
         forward_axis="NEGATIVE_Z", up_axis="Y",  # Sweet Home 3D's front (+Z) ends up facing -Y
         global_scale=0.01,
-        # Two models may both call a material "Material"; sharing it would
-        # retexture both at once.
-        mtl_name_collision_mode="MAKE_UNIQUE",
     )
+    if "mtl_name_collision_mode" in bpy.ops.wm.obj_import.get_rna_type().properties:
+        # Two models may both call a material "Material"; sharing it would
+        # retexture both at once. (The option is newer than Blender 4.2.)
+        options["mtl_name_collision_mode"] = "MAKE_UNIQUE"
+    before = set(bpy.data.objects)
+    bpy.ops.wm.obj_import(**options)
     pieces = [o for o in bpy.data.objects if o not in before]
     meshes = [o for o in pieces if o.type == "MESH"]
     for stray in (o for o in pieces if o.type != "MESH"):
@@ -266,7 +270,8 @@ def add_quad(name, category, material, corners) -> bpy.types.Object:
 
 def simple_material(name: str, color, roughness: float) -> bpy.types.Material:
     material = bpy.data.materials.new(name)
-    material.use_nodes = True
+    if material.node_tree is None:  # Blender < 5.0 starts materials without nodes
+        material.use_nodes = True
     bsdf = material.node_tree.nodes.get("Principled BSDF")
     bsdf.inputs["Base Color"].default_value = (*color, 1.0)
     bsdf.inputs["Roughness"].default_value = roughness
@@ -277,10 +282,11 @@ def simple_material(name: str, color, roughness: float) -> bpy.types.Material:
 def add_camera(width: float, depth: float, height: float) -> bpy.types.Object:
     """A camera just outside the open front, a little above eye level, aimed at the room's middle."""
     data = bpy.data.cameras.new("Camera")
-    data.lens = 24
+    data.lens = 30
     camera = bpy.data.objects.new("Camera", data)
-    camera.location = (width / 2, -0.9, min(1.8, 0.7 * height))
-    target = Vector((width / 2, depth * 0.55, 0.55))
+    # Slightly off-centre, so the side walls and furniture fronts both show.
+    camera.location = (width * 0.56, -1.6, min(1.8, 0.7 * height))
+    target = Vector((width * 0.48, depth * 0.6, 0.75))
     camera.rotation_euler = (target - camera.location).to_track_quat("-Z", "Y").to_euler()
     bpy.context.scene.collection.objects.link(camera)
     bpy.context.scene.camera = camera
@@ -294,22 +300,23 @@ def add_lights(width: float, depth: float, height: float) -> None:
     panel = bpy.data.lights.new("Ceiling Light", type="AREA")
     panel.shape = "RECTANGLE"
     panel.size, panel.size_y = width * 0.6, depth * 0.6
-    panel.energy = 8 * width * depth
+    panel.energy = 6 * width * depth
     panel_obj = bpy.data.objects.new("Ceiling Light", panel)
     panel_obj.location = (width / 2, depth / 2, height - 0.05)
     scene.collection.objects.link(panel_obj)
 
     sun = bpy.data.lights.new("Sun", type="SUN")
-    sun.energy = 2.0
+    sun.energy = 3.0
     sun.angle = math.radians(10)  # soft-edged shadows
     sun_obj = bpy.data.objects.new("Sun", sun)
     sun_obj.location = (width / 2, -1.0, height + 1.0)
-    sun_obj.rotation_euler = (math.radians(50), 0.0, math.radians(-25))
+    sun_obj.rotation_euler = (math.radians(45), 0.0, math.radians(-20))
     scene.collection.objects.link(sun_obj)
 
     world = scene.world or bpy.data.worlds.new("World")
     scene.world = world
-    world.use_nodes = True
+    if world.node_tree is None:
+        world.use_nodes = True
     background = world.node_tree.nodes.get("Background")
     background.inputs["Color"].default_value = (*WORLD_COLOR, 1.0)
     background.inputs["Strength"].default_value = 0.3

@@ -2,23 +2,57 @@
 
 import os
 
+import numpy as np
+
 from ..core import materials as core_materials
+from .materials import node_tree
 
 
 def _principled(mat):
-    if not (mat and mat.use_nodes and mat.node_tree):
-        return None
-    return next((n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED"), None)
+    tree = node_tree(mat)
+    return next((n for n in tree.nodes if n.type == "BSDF_PRINCIPLED"), None) if tree else None
+
+
+def _images(mat):
+    tree = node_tree(mat)
+    return [n.image for n in tree.nodes if n.type == "TEX_IMAGE" and n.image] if tree else []
 
 
 def _texture_names(mat):
-    if not (mat and mat.use_nodes and mat.node_tree):
-        return []
-    names = []
-    for node in mat.node_tree.nodes:
-        if node.type == "TEX_IMAGE" and node.image:
-            names.append(os.path.basename(node.image.filepath) or node.image.name)
-    return names
+    return [os.path.basename(image.filepath) or image.name for image in _images(mat)]
+
+
+def _linear_to_srgb(c):
+    c = np.clip(np.asarray(c, dtype=np.float64), 0.0, 1.0)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * c ** (1 / 2.4) - 0.055)
+
+
+def _image_mean(image):
+    """Mean colour of an image as stored, from a strided sample of its pixels."""
+    width, height = image.size
+    if not (width and height and image.has_data):
+        return None
+    pixels = np.empty(width * height * image.channels, dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    pixels = pixels.reshape(-1, image.channels)[::7, :3]
+    mean = pixels.mean(axis=0)
+    return _linear_to_srgb(mean) if image.is_float else mean
+
+
+def slot_color(mat):
+    """What colour a material looks, sRGB: its texture's mean, else its base colour."""
+    if mat is None:
+        return None
+    for image in _images(mat):
+        try:
+            mean = _image_mean(image)
+        except (RuntimeError, ValueError):  # a missing image file
+            mean = None
+        if mean is not None:
+            return np.asarray(mean, dtype=np.float64)
+    bsdf = _principled(mat)
+    linear = bsdf.inputs["Base Color"].default_value[:3] if bsdf is not None else mat.diffuse_color[:3]
+    return _linear_to_srgb(linear)
 
 
 def guess_slot_category(obj, slot) -> str:
@@ -40,8 +74,12 @@ def guess_slot_category(obj, slot) -> str:
     category = obj.get("fcol_category")
     if category in ("floor", "wall"):
         names.append("wall" if category == "wall" else "wood floor")
+    textured = bool(_images(mat))
+    if textured:
+        color = slot_color(mat)
     return core_materials.guess_category(
-        *names, color=color, metallic=metallic or 0.0, transmission=transmission or 0.0, alpha=alpha
+        *names, color=color, metallic=metallic or 0.0, transmission=transmission or 0.0, alpha=alpha,
+        textured=textured,
     )
 
 

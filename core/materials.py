@@ -121,13 +121,22 @@ def guess_from_names(*names: str) -> str | None:
     return None
 
 
+def looks_like_wood(color) -> bool:
+    """A textured material in warm browns is wood far more often than anything else."""
+    import colorsys
+
+    r, g, b = (float(v) for v in np.asarray(color)[:3])
+    hue, light, sat = colorsys.rgb_to_hls(r, g, b)
+    return 0.03 <= hue <= 0.14 and 0.1 <= light <= 0.8 and sat >= 0.15
+
+
 def guess_category(*names: str, color=None, metallic: float = 0.0, transmission: float = 0.0,
-                   alpha: float = 1.0) -> str:
+                   alpha: float = 1.0, textured: bool = False) -> str:
     """Best guess of a material's category from its names and its shading values.
 
     Names decide when they say something; otherwise shading does (a metallic
-    material is metal, a transparent one glass); otherwise paint, the category
-    whose swatches are closest to a flat colour.
+    material is metal, a transparent one glass, a brown texture wood);
+    otherwise paint, the category whose swatches are closest to a flat colour.
     """
     by_name = guess_from_names(*names)
     if by_name:
@@ -136,6 +145,6 @@ def guess_category(*names: str, color=None, metallic: float = 0.0, transmission:
         return "metal"
     if transmission >= 0.5 or alpha < 0.5:
         return "glass"
-    if color is not None and float(np.ptp(np.asarray(color)[:3])) < 0.02 and float(np.mean(color[:3])) > 0.9:
-        return "paint"
+    if textured and color is not None and looks_like_wood(color):
+        return "wood"
     return DEFAULT_CATEGORY

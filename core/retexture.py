@@ -1,8 +1,12 @@
 """Retexture by theme: which swatch each group of material slots gets from a theme.
 
 Slots that shared a material keep sharing one, so a chair's four legs stay
-alike. Groups are ranked by surface area and take the theme's colours in
-order, the largest group the first colour, as a palette's bins are ordered.
+alike. Theme colours go to groups by lightness: the five largest groups take
+the five theme colours one-to-one, matched so that what was light stays light
+and what was dark stays dark (a light wall does not turn into the darkest
+colour just because it is the largest surface); every smaller group takes the
+theme colour nearest its own lightness. The contrast structure a designer
+gave the room survives the new colours.
 """
 
 from __future__ import annotations
@@ -10,10 +14,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from .errors import PaletteError
-from .palette import DEFAULT_SPACE, PALETTE_SIZE
+from .palette import DEFAULT_SPACE, PALETTE_SIZE, srgb_to_lab
 from .textures import Match, TextureLibrary, choose
+
+NEUTRAL = np.array([0.5, 0.5, 0.5])
 
 
 @dataclass(frozen=True)
@@ -21,14 +28,29 @@ class SlotGroup:
     key: object  # whatever identifies slots that shared a material
     category: str
     area: float
+    color: np.ndarray | None = None  # the group's original colour, sRGB; None when unknown
 
 
 @dataclass(frozen=True)
 class Choice:
     group: SlotGroup
     theme_index: int
-    match: Match
+    color: np.ndarray  # the theme colour the group follows
+    match: Match | None  # None: the library has no swatch of this category, use the flat colour
     alternatives: list
+
+
+def assign_theme_colors(groups: list[SlotGroup], theme: np.ndarray) -> list[int]:
+    """Index of the theme colour for each group (see the module docstring)."""
+    lightness = srgb_to_lab(theme)[:, 0]
+    group_l = np.array([srgb_to_lab(NEUTRAL if g.color is None else g.color)[0] for g in groups])
+    cost = np.abs(group_l[:, None] - lightness[None, :])
+    assigned = cost.argmin(axis=1)
+    largest = sorted(range(len(groups)), key=lambda i: (-groups[i].area, i))[:PALETTE_SIZE]
+    rows, cols = linear_sum_assignment(cost[largest])
+    for r, c in zip(rows, cols):
+        assigned[largest[r]] = c
+    return [int(a) for a in assigned]
 
 
 def plan(groups: list[SlotGroup], theme: np.ndarray, library: TextureLibrary, *,
@@ -36,12 +58,16 @@ def plan(groups: list[SlotGroup], theme: np.ndarray, library: TextureLibrary, *,
     theme = np.asarray(theme, dtype=np.float64)
     if theme.shape != (PALETTE_SIZE, 3):
         raise PaletteError(f"a theme has {PALETTE_SIZE} colours, got an array of shape {theme.shape}")
-    order = sorted(range(len(groups)), key=lambda i: -groups[i].area)
-    choices = [None] * len(groups)
-    for rank, i in enumerate(order):
-        group = groups[i]
-        theme_index = rank % PALETTE_SIZE
-        matches = library.nearest_to_color(theme[theme_index], group.category, space=space)
-        chosen = choose(matches, randomize=randomize, seed=seed + rank)
-        choices[i] = Choice(group, theme_index, chosen, matches)
+    if not groups:
+        return []
+    available = library.categories()
+    choices = []
+    for i, (group, theme_index) in enumerate(zip(groups, assign_theme_colors(groups, theme))):
+        color = theme[theme_index]
+        if available.get(group.category):
+            matches = library.nearest_to_color(color, group.category, space=space)
+            chosen = choose(matches, randomize=randomize, seed=seed + i)
+        else:
+            matches, chosen = [], None
+        choices.append(Choice(group, theme_index, color, chosen, matches))
     return choices

@@ -21,7 +21,7 @@ def _original_material(obj, index):
 
 def _slot_groups(objects):
     """Slot groups keyed by (original material, category), with their world areas."""
-    areas, members = {}, {}
+    areas, members, colors = {}, {}, {}
     for obj in objects:
         entries = slots.sync_slots(obj)
         slot_areas = mesh.slot_areas(obj)
@@ -31,7 +31,10 @@ def _slot_groups(objects):
             key = (original.name if original else f"{obj.name}#{index}", entry.category)
             areas[key] = areas.get(key, 0.0) + float(slot_areas[index])
             members.setdefault(key, []).append((obj, index))
-    return [retexture.SlotGroup(k, k[1], a) for k, a in areas.items()], members
+            if key not in colors:
+                colors[key] = slots.slot_color(original)
+    groups = [retexture.SlotGroup(k, k[1], a, colors[k]) for k, a in areas.items()]
+    return groups, members
 
 
 class FCOL_OT_retexture_by_theme(bpy.types.Operator):
@@ -57,13 +60,20 @@ class FCOL_OT_retexture_by_theme(bpy.types.Operator):
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         # Everything that can fail has been checked; only now is the scene changed.
+        flat = []
         for choice in choices:
-            material = materials.swatch_material(choice.match.swatch)
+            if choice.match is None:
+                material = materials.flat_material(choice.group.category, choice.color)
+                flat.append(choice.group.category)
+            else:
+                material = materials.swatch_material(choice.match.swatch)
             for obj, index in members[choice.group.key]:
                 materials.assign_slot(obj, index, material)
-                obj.fcol.slots[index].swatch_id = choice.match.swatch.id
+                obj.fcol.slots[index].swatch_id = material[materials.SWATCH_KEY]
         materials.purge_unused_swatch_materials()
         message = f"Retextured {len(objects)} object(s), {len(choices)} material group(s)"
+        if flat:
+            message += "; no swatches of " + ", ".join(sorted(set(flat))) + " in the library, used flat colours"
         if skipped:
             message += "; skipped " + ", ".join(skipped)
             self.report({"WARNING"}, message)
