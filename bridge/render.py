@@ -9,6 +9,13 @@ import bpy
 ENGINES = ("CYCLES", "BLENDER_EEVEE")
 
 
+def _engine_id(engine: str) -> str:
+    # Blender 4.2-4.4 call the new EEVEE "BLENDER_EEVEE_NEXT"; 5.0 calls it "BLENDER_EEVEE" again.
+    if engine in ("EEVEE", "BLENDER_EEVEE", "BLENDER_EEVEE_NEXT"):
+        return "BLENDER_EEVEE" if bpy.app.version >= (4, 5, 0) else "BLENDER_EEVEE_NEXT"
+    return engine
+
+
 def render_still(path, *, engine: str = "CYCLES", resolution=(480, 320), samples: int = 16) -> Path:
     """Render the scene camera to a PNG at ``path`` and return its absolute path.
 
@@ -18,8 +25,9 @@ def render_still(path, *, engine: str = "CYCLES", resolution=(480, 320), samples
     scene = bpy.context.scene
     if scene.camera is None:
         raise ValueError("the scene has no camera to render from")
-    if engine not in ENGINES:
+    if engine not in ENGINES + ("EEVEE", "BLENDER_EEVEE_NEXT"):
         raise ValueError(f"unknown engine {engine!r}, expected one of {', '.join(ENGINES)}")
+    engine = _engine_id(engine)
 
     path = Path(path).resolve()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,7 @@ object. The object's own maps stay untouched for its original materials.
 
 import numpy as np
 
+from ..core import components
 from ..core import uv as core_uv
 from .mesh import read_mesh, world_area_scale
 
@@ -36,7 +37,9 @@ def ensure_uv_layer(obj) -> str:
         uvs = core_uv.generate_uvs(arrays.vertices, arrays.loop_vertices, arrays.loop_starts, arrays.loop_totals)
         source = ("xatlas", uvs)
     how, uvs = source
-    uvs = uvs * core_uv.metres_per_uv_unit(uvs, arrays.loop_starts, arrays.loop_totals, areas_m2)
+    pieces = components.polygon_components(arrays.vertices, arrays.loop_vertices, arrays.loop_starts,
+                                           arrays.loop_totals)
+    uvs = core_uv.scale_to_metres(uvs, arrays.loop_starts, arrays.loop_totals, areas_m2, pieces)
     active = mesh.uv_layers.active_index if mesh.uv_layers else -1
     render = next((i for i, l in enumerate(mesh.uv_layers) if l.active_render), -1)
     layer = mesh.uv_layers.new(name=UV_LAYER, do_init=False)

@@ -42,6 +42,25 @@ def metres_per_uv_unit(loop_uvs, loop_starts, loop_totals, polygon_areas_m2) -> 
     return float(np.sqrt(np.sum(polygon_areas_m2) / uv_area))
 
 
+def scale_to_metres(loop_uvs, loop_starts, loop_totals, polygon_areas_m2, polygon_groups) -> np.ndarray:
+    """UVs rescaled so one unit is one metre, each group of polygons by its own factor.
+
+    A model's pieces are often unwrapped at different scales (one textured
+    part in 0..1, another in centimetres); scaling each connected piece on its
+    own gives every piece the same real-world texel size.
+    """
+    loop_uvs = np.asarray(loop_uvs, dtype=np.float64).reshape(-1, 2)
+    groups = np.asarray(polygon_groups, dtype=np.int64)
+    n = int(groups.max()) + 1 if len(groups) else 0
+    uv_area = np.bincount(groups, weights=polygon_uv_areas(loop_uvs, loop_starts, loop_totals), minlength=n)
+    surface = np.bincount(groups, weights=np.asarray(polygon_areas_m2, dtype=np.float64), minlength=n)
+    overall = metres_per_uv_unit(loop_uvs, loop_starts, loop_totals, polygon_areas_m2)
+    # A piece with no UV area of its own (a collapsed island) takes the overall scale.
+    factor = np.where(uv_area > 1e-12, np.sqrt(surface / np.maximum(uv_area, 1e-30)), overall)
+    loop_groups = np.repeat(groups, np.asarray(loop_totals, dtype=np.int64))
+    return loop_uvs * factor[loop_groups][:, None]
+
+
 def fan_triangles(loop_starts, loop_totals) -> tuple[np.ndarray, np.ndarray]:
     """Triangles of a fan triangulation as loop indices, and each triangle's polygon."""
     loop_starts = np.asarray(loop_starts, dtype=np.int64)

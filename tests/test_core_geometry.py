@@ -54,3 +54,11 @@ def test_material_guess_prefers_names_then_shading():
     assert materials.guess_category("Material.001", alpha=0.2) == "glass"
     assert materials.guess_category("Material.001") == materials.DEFAULT_CATEGORY
     assert materials.guess_category("Papier peint fleuri") == "wallpaper"
+
+
+def test_each_piece_is_scaled_to_metres_on_its_own():
+    # Two unit squares of 1 m^2 each: one unwrapped to 0..1, the other to 0..100 (centimetres).
+    uvs = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [100, 0], [100, 100], [0, 100]], float)
+    starts, totals = np.array([0, 4]), np.array([4, 4])
+    scaled = uv.scale_to_metres(uvs, starts, totals, np.array([1.0, 1.0]), np.array([0, 1]))
+    np.testing.assert_allclose(uv.polygon_uv_areas(scaled, starts, totals), [1.0, 1.0])

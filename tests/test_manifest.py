@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _blender_ext():
     bpy = pytest.importorskip("bpy")
-    tool = Path(bpy.__file__).parent / "5.0" / "scripts" / "addons_core" / "bl_pkg" / "cli" / "blender_ext.py"
+    tool = Path(bpy.utils.system_resource("SCRIPTS")) / "addons_core" / "bl_pkg" / "cli" / "blender_ext.py"
     assert tool.is_file(), tool
     return tool
 
