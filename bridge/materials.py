@@ -12,7 +12,8 @@ import numpy as np
 from ..core import materials as core_materials
 from . import uv
 
-SWATCH_KEY = "fcol_swatch_id"
+MATERIAL_KEY = "fcol_material"  # unique per swatch and tint: finds the material again
+SWATCH_ID = "fcol_swatch"  # the library swatch a material shows; absent on flat colours
 ORIGINAL_INDEX_ATTRIBUTE = "fcol_original_material_index"
 
 
@@ -31,9 +32,9 @@ def node_tree(mat):
     return mat.node_tree
 
 
-def _find_swatch_material(swatch_id):
+def _find_material(key):
     for mat in bpy.data.materials:
-        if mat.get(SWATCH_KEY) == swatch_id and mat.library is None:
+        if mat.get(MATERIAL_KEY) == key and mat.library is None:
             return mat
     return None
 
@@ -43,14 +44,22 @@ def _load_image(path):
     return image
 
 
-def swatch_material(swatch):
-    """The material of a swatch: its image tiled at real-world size on a Principled BSDF."""
-    mat = _find_swatch_material(swatch.id)
+def swatch_material(swatch, tint=None):
+    """The material of a swatch: its image tiled at real-world size on a Principled BSDF.
+
+    With a tint (sRGB), the surface takes the tint's colour and keeps the
+    texture's light and dark detail.
+    """
+    from ..core.palette import to_hex
+
+    key = swatch.id if tint is None else f"{swatch.id}@{to_hex(tint)[1:]}"
+    mat = _find_material(key)
     if mat is not None:
         return mat
     params = core_materials.category(swatch.category)
-    mat = bpy.data.materials.new(f"FCOL {swatch.id}")
-    mat[SWATCH_KEY] = swatch.id
+    mat = bpy.data.materials.new(f"FCOL {key}")
+    mat[MATERIAL_KEY] = key
+    mat[SWATCH_ID] = swatch.id
     enable_nodes(mat)
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
@@ -63,13 +72,20 @@ def swatch_material(swatch):
     scale.location = (-700, 300)
     tex = nodes.new("ShaderNodeTexImage")
     tex.image = _load_image(swatch.image_path)
+    # Swatches are crops of material previews, not always seamless: mirrored
+    # repeats leave no visible seam at tile borders.
+    tex.extension = "MIRROR"
     tex.location = (-500, 300)
     links.new(coords.outputs["UV"], scale.inputs[0])
     links.new(scale.outputs["Vector"], tex.inputs["Vector"])
-    links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+    color_out = tex.outputs["Color"]
+    if tint is not None:
+        color_out = _tint(nodes, links, color_out, swatch, tint)
+    links.new(color_out, bsdf.inputs["Base Color"])
     _set_physical(bsdf, params)
     # What the solid viewport shows; material colours are linear.
-    mat.diffuse_color = (*[_srgb_to_linear(c) for c in swatch.palette.colors[0]], 1.0)
+    shown = swatch.palette.colors[0] if tint is None else tint
+    mat.diffuse_color = (*[_srgb_to_linear(c) for c in shown], 1.0)
     return mat
 
 
@@ -78,12 +94,12 @@ def flat_material(category, color):
     from ..core.palette import to_hex
 
     key = f"flat-{category}-{to_hex(color)[1:]}"
-    mat = _find_swatch_material(key)
+    mat = _find_material(key)
     if mat is not None:
         return mat
     params = core_materials.category(category)
     mat = bpy.data.materials.new(f"FCOL {key}")
-    mat[SWATCH_KEY] = key
+    mat[MATERIAL_KEY] = key
     enable_nodes(mat)
     bsdf = next(n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
     _set_physical(bsdf, params)
@@ -91,6 +107,39 @@ def flat_material(category, color):
     bsdf.inputs["Base Color"].default_value = (*linear, 1.0)
     mat.diffuse_color = (*linear, 1.0)
     return mat
+
+
+def _tint(nodes, links, color_out, swatch, tint):
+    """Tint colour times the texture's luminance relative to its mean.
+
+    Only luminance carries over: scaling colour channels instead would amplify
+    the noise of a nearly empty channel into visible blotches.
+    """
+    linear = [[_srgb_to_linear(c) for c in color] for color in swatch.palette.colors]
+    luminance = [0.2126 * r + 0.7152 * g + 0.0722 * b for r, g, b in linear]
+    weights = swatch.palette.weights
+    mean = sum(w * y for w, y in zip(weights, luminance)) / max(sum(weights), 1e-9)
+    gray = nodes.new("ShaderNodeRGBToBW")
+    gray.location = (-250, 150)
+    relative = nodes.new("ShaderNodeMath")
+    relative.operation = "MULTIPLY"
+    relative.inputs[1].default_value = 1.0 / max(mean, 1e-3)
+    relative.location = (-100, 150)
+    mix = nodes.new("ShaderNodeMix")
+    mix.data_type = "RGBA"
+    mix.blend_type = "MULTIPLY"
+    mix.inputs["Factor"].default_value = 1.0
+    _socket(mix.inputs, "A_Color").default_value = (*[_srgb_to_linear(c) for c in tint], 1.0)
+    mix.location = (50, 300)
+    links.new(color_out, gray.inputs["Color"])
+    links.new(gray.outputs["Val"], relative.inputs[0])
+    links.new(relative.outputs["Value"], _socket(mix.inputs, "B_Color"))
+    return _socket(mix.outputs, "Result_Color")
+
+
+def _socket(sockets, identifier):
+    # The Mix node has a float, vector and colour socket under each name.
+    return next(s for s in sockets if s.identifier == identifier)
 
 
 def _srgb_to_linear(c):
@@ -181,7 +230,7 @@ def restore_originals(obj) -> bool:
 
 def purge_unused_swatch_materials():
     """Remove swatch materials (and their images) that nothing uses any more."""
-    for mat in [m for m in bpy.data.materials if SWATCH_KEY in m and m.users == 0]:
+    for mat in [m for m in bpy.data.materials if MATERIAL_KEY in m and m.users == 0]:
         tree = node_tree(mat)
         images = [n.image for n in tree.nodes if n.type == "TEX_IMAGE" and n.image] if tree else []
         bpy.data.materials.remove(mat)

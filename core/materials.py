@@ -24,6 +24,10 @@ class MaterialCategory:
     coat: float = 0.0
     tile_size_m: float = 1.0  # real-world width of one swatch when nothing better is known
     keywords: tuple = field(default=())
+    # Paint and plastic come in any colour: their swatches give the surface's
+    # texture and are tinted to the colour asked for, instead of only being
+    # picked by colour from a few dozen swatches.
+    tintable: bool = False
 
 
 # Keywords are matched as word prefixes in material, texture and group names,
@@ -57,13 +61,13 @@ CATEGORIES = (
                                "glazed")),
     MaterialCategory("carpet", "Carpet / rug", 1.0, sheen=0.3, tile_size_m=1.0,
                      keywords=("carpet", "alfombra", "tapis", "tappeto", "teppich", "rug", "moqueta", "felpudo")),
-    MaterialCategory("plastic", "Plastic", 0.4, tile_size_m=0.5,
+    MaterialCategory("plastic", "Plastic", 0.4, tile_size_m=0.5, tintable=True,
                      keywords=("plastic", "plastico", "plastique", "plastica", "kunststoff", "rubber", "goma",
                                "caucho", "vinyl", "acrylic", "acrilico", "pvc", "lacquer", "laca")),
     MaterialCategory("glass", "Glass", 0.05, transmission=1.0, tile_size_m=1.0,
                      keywords=("glass", "vidrio", "cristal", "verre", "vetro", "glas", "mirror", "espejo",
                                "miroir", "specchio", "spiegel", "window", "ventana")),
-    MaterialCategory("paint", "Paint / plaster", 0.7, tile_size_m=2.0,
+    MaterialCategory("paint", "Paint / plaster", 0.7, tile_size_m=2.0, tintable=True,
                      keywords=("paint", "pintura", "peinture", "vernice", "farbe", "plaster", "yeso", "platre",
                                "intonaco", "putz", "stucco", "estuco", "wall", "pared", "parete", "wand",
                                "ceiling", "techo", "plafond", "soffitto", "clay", "arcilla")),

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from . import materials
 from .errors import PaletteError
 from .palette import DEFAULT_SPACE, PALETTE_SIZE, srgb_to_lab
 from .textures import Match, TextureLibrary, choose
@@ -38,6 +39,7 @@ class Choice:
     color: np.ndarray  # the theme colour the group follows
     match: Match | None  # None: the library has no swatch of this category, use the flat colour
     alternatives: list
+    tint: np.ndarray | None = None  # the colour a tintable swatch is tinted to
 
 
 def assign_theme_colors(groups: list[SlotGroup], theme: np.ndarray) -> list[int]:
@@ -69,5 +71,6 @@ def plan(groups: list[SlotGroup], theme: np.ndarray, library: TextureLibrary, *,
             chosen = choose(matches, randomize=randomize, seed=seed + i)
         else:
             matches, chosen = [], None
-        choices.append(Choice(group, theme_index, color, chosen, matches))
+        tint = color if materials.category(group.category).tintable and chosen is not None else None
+        choices.append(Choice(group, theme_index, color, chosen, matches, tint))
     return choices

@@ -66,10 +66,10 @@ class FCOL_OT_retexture_by_theme(bpy.types.Operator):
                 material = materials.flat_material(choice.group.category, choice.color)
                 flat.append(choice.group.category)
             else:
-                material = materials.swatch_material(choice.match.swatch)
+                material = materials.swatch_material(choice.match.swatch, tint=choice.tint)
             for obj, index in members[choice.group.key]:
                 materials.assign_slot(obj, index, material)
-                obj.fcol.slots[index].swatch_id = material[materials.SWATCH_KEY]
+                obj.fcol.slots[index].swatch_id = material.get(materials.SWATCH_ID, "")
         materials.purge_unused_swatch_materials()
         message = f"Retextured {len(objects)} object(s), {len(choices)} material group(s)"
         if flat:

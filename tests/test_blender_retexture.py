@@ -37,7 +37,7 @@ def _slot_state(objects):
 
 
 def _swatch_materials():
-    return sorted(m.name for m in bpy.data.materials if materials.SWATCH_KEY in m)
+    return sorted(m.name for m in bpy.data.materials if materials.MATERIAL_KEY in m)
 
 
 def test_retexture_gives_every_slot_a_swatch_of_its_category_near_its_theme_colour(room):
@@ -49,9 +49,9 @@ def test_retexture_gives_every_slot_a_swatch_of_its_category_near_its_theme_colo
         assert uv.UV_LAYER in obj.data.uv_layers
         assert len(obj.fcol.slots) == len(obj.material_slots) >= 1
         for entry, slot in zip(obj.fcol.slots, obj.material_slots):
-            swatch_id = slot.material[materials.SWATCH_KEY]
+            swatch_id = slot.material.get(materials.SWATCH_ID, "")
             assert entry.swatch_id == swatch_id
-            if swatch_id.startswith("flat-"):
+            if not swatch_id:  # a flat colour
                 assert not lib.categories().get(entry.category)
                 continue
             swatch = lib.by_id[swatch_id]
@@ -108,9 +108,12 @@ def test_user_category_edits_are_kept_and_used(room):
     sofa.fcol.slots[0].category = "leather"
     bpy.ops.fcol.retexture_by_theme()
     assert sofa.fcol.slots[0].category == "leather"
-    swatch_id = sofa.material_slots[0].material[materials.SWATCH_KEY]
+    material = sofa.material_slots[0].material
     lib = library.get_library()
-    assert swatch_id.startswith("flat-leather") or lib.by_id[swatch_id].category == "leather"
+    if materials.SWATCH_ID in material:
+        assert lib.by_id[material[materials.SWATCH_ID]].category == "leather"
+    else:
+        assert material[materials.MATERIAL_KEY].startswith("flat-leather")
 
 
 def test_operators_that_change_data_are_undoable():

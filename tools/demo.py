@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import package  # noqa: E402
 
 ROOT = package.ROOT
-DEFAULT_THEME = "#2F3E46 #CAD2C5 #84A98C #52796F #E9C46A"
+DEFAULT_THEME = "#264653 #2A9D8F #E9C46A #F4A261 #E76F51"
 
 
 def script_args(argv):

@@ -137,10 +137,10 @@ def split_contact_sheet(rgb: np.ndarray) -> SheetLayout:
     """Swatch boxes of a contact sheet, found from its white gutters.
 
     Rows of the sheet are separated by white rows; a short run of rows (the
-    names) joins the row above it. In each row, columns that are white from
-    top to bottom are gutters. In each cell the name is found from the bottom
-    (black glyphs) and left out, and the swatch is the non-white rows above it,
-    trimmed of halo.
+    names) joins the row above it. In each row the names are found from the
+    bottom (lines with black glyphs) and left out; above them, columns that are
+    white from top to bottom are gutters, and in each cell the swatch is the
+    run of non-white rows, trimmed of halo.
     """
     d = _paleness_gap(rgb)
     ink = d >= INK
@@ -152,18 +152,21 @@ def split_contact_sheet(rgb: np.ndarray) -> SheetLayout:
             blocks.append([y0, y1])
     rows, labels = [], []
     for by0, by1 in blocks:
+        # The names are the bottom lines of black glyphs; a name can be wider
+        # than a narrow swatch, so gutters are looked for above them only.
+        top = _label_top((d[by0:by1] > DARK).any(axis=1))
+        swatch_rows = ink[by0:by0 + top]
         cells = []
-        for x0, x1 in runs(ink[by0:by1].sum(axis=0) >= 2):
+        for x0, x1 in runs(swatch_rows.sum(axis=0) >= 2):
             if x1 - x0 < 16:            # specks, not a swatch
                 continue
-            top = _label_top((d[by0:by1, x0:x1] > DARK).any(axis=1))
-            filled = runs(ink[by0:by0 + top, x0:x1].mean(axis=1) > 0.1, merge_gap=1)
+            filled = runs(swatch_rows[:, x0:x1].mean(axis=1) > 0.1, merge_gap=1)
             if not filled:
                 continue
             box = (by0 + filled[0][0], by0 + filled[-1][1], x0, x1)
             cells.append(_trim_fade(d, box))
         rows.append(cells)
-        names = d[max(by0, by1 - 16):by1]
+        names = d[by0 + top:by1]
         labels.append(len(runs(names.max(axis=0) > DARK, merge_gap=10)))
     return SheetLayout(rows, labels)
 
@@ -214,13 +217,12 @@ def read_properties(path: Path) -> dict[str, str]:
 
 def catalog_entries(props: dict[str, str]) -> list[dict]:
     """The numbered pieces of a catalog (`name#N`, `model#N`, ...), in catalog order."""
-    numbers = sorted({int(k.split("#")[1]) for k in props if re.fullmatch(r"\w+#\d+", k)})
-    entries = []
-    for n in numbers:
-        e = {k.split("#")[0]: v for k, v in props.items() if k.endswith(f"#{n}") and "#" in k}
-        e["number"] = n
-        entries.append(e)
-    return entries
+    entries: dict[int, dict] = {}
+    for key, value in props.items():
+        m = re.fullmatch(r"(\w+)#(\d+)", key)
+        if m:
+            entries.setdefault(int(m.group(2)), {})[m.group(1)] = value
+    return [dict(e, number=n) for n, e in sorted(entries.items())]
 
 
 def read_mtl(path: Path) -> dict[str, str]:
@@ -262,77 +264,86 @@ class ObjStats:
 
 
 def obj_stats(path: Path, wanted: set[str]) -> ObjStats:
-    """UV statistics of the faces that use the `wanted` materials of an OBJ file."""
-    verts, uvs = [], []
-    faces: dict[str, list[tuple[list[int], list[int]]]] = {m: [] for m in wanted}
-    current = None
-    with open(path, "r", encoding="latin-1") as fh:
-        for line in fh:
-            head = line[:2]
-            if head == "v ":
-                verts.append(line[2:])
-            elif head == "vt":
-                uvs.append(line[3:])
-            elif head == "f " and current is not None:
-                vi, ti = [], []
-                for tok in line[2:].split():
-                    parts = tok.split("/")
-                    if len(parts) < 2 or not parts[1]:
-                        break
-                    vi.append(int(parts[0]))
-                    ti.append(int(parts[1]))
-                else:
-                    if len(vi) >= 3:
-                        current.append((vi, ti))
-            elif line.startswith("usemtl"):
-                current = faces.get(line[6:].strip())
-    v = _parse_floats(verts, 3)
-    t = _parse_floats(uvs, 2)
+    """UV statistics of the faces that use the `wanted` materials of an OBJ file.
+
+    Regular expressions and numpy over the whole file instead of a Python
+    loop per line: the libraries hold 200 MB of textured OBJ files.
+    """
+    text = path.read_text(encoding="latin-1")
+    v = _floats(re.findall(r"^v[ \t]+(.*)$", text, re.M), 3)
+    t = _floats(re.findall(r"^vt[ \t]+(.*)$", text, re.M), 2)
+    found: dict[str, list[str]] = {m: [] for m in wanted}
+    # [before the first usemtl, name 1, its lines, name 2, its lines, ...]
+    parts = re.split(r"^usemtl[ \t]+(.*?)[ \t\r]*$", text, flags=re.M)
+    for name, body in zip(parts[1::2], parts[2::2]):
+        if name in found:
+            found[name] += re.findall(r"^f[ \t]+(.*)$", body, re.M)
     extents = tuple(float(x) for x in (v.max(axis=0) - v.min(axis=0))) if len(v) else (0.0, 0.0, 0.0)
-    stats = ObjStats(extents)
-    for name, fl in faces.items():
-        stats.materials[name] = _material_uv(fl, v, t)
-    return stats
+    return ObjStats(extents, {name: _material_uv(lines, v, t) for name, lines in found.items()})
 
 
-def _parse_floats(lines: list[str], width: int) -> np.ndarray:
+def _floats(lines: list[str], width: int) -> np.ndarray:
+    """The first `width` numbers of each line as an (N, width) array."""
     if not lines:
         return np.zeros((0, width))
-    rows = [ln.split()[:width] for ln in lines]
-    rows = [r + ["0"] * (width - len(r)) for r in rows]
-    return np.asarray(rows, dtype=np.float64)
+    tokens = " ".join(lines).split()
+    if len(tokens) == width * len(lines):      # the usual case: exactly `width` numbers a line
+        return np.asarray(tokens, dtype=np.float64).reshape(-1, width)
+    return np.asarray([(ln.split() + ["0"] * width)[:width] for ln in lines], dtype=np.float64)
+
+
+def _face_corners(lines: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(vertex index, uv index) of every corner and the corner count of every face.
+
+    Faces with a corner lacking a UV index ('v' or 'v//vn') are left out.
+    """
+    counts = np.array([len(ln.split()) for ln in lines], dtype=np.int64)
+    joined = " ".join(lines)
+    width = lines[0].split()[0].count("/") + 1 if lines and lines[0].split() else 0
+    if width >= 2 and "//" not in joined:     # the usual case: every corner 'v/vt' or 'v/vt/vn'
+        nums = joined.replace("/", " ").split()
+        if len(nums) == width * int(counts.sum()):
+            c = np.asarray(nums, dtype=np.int64).reshape(-1, width)
+            return c[:, 0], c[:, 1], counts
+    keep = [ln for ln in lines if all(len(c) >= 2 and c[1] for c in (x.split("/") for x in ln.split()))]
+    pairs = [[int(x) for x in c.split("/")[:2]] for ln in keep for c in ln.split()]
+    corners = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    return corners[:, 0], corners[:, 1], np.array([len(ln.split()) for ln in keep], dtype=np.int64)
 
 
 def _index(idx: np.ndarray, n: int) -> np.ndarray:
     return np.where(idx > 0, idx - 1, n + idx)   # OBJ indices are 1-based, negatives count back
 
 
-def _material_uv(faces: list, v: np.ndarray, t: np.ndarray) -> MaterialUV:
-    if not faces or not len(v) or not len(t):
+def _material_uv(lines: list[str], v: np.ndarray, t: np.ndarray) -> MaterialUV:
+    if not lines or not len(v) or not len(t):
         return MaterialUV()
-    # fan triangulation of every polygon
-    tri_v, tri_t, owner = [], [], []
-    for k, (vi, ti) in enumerate(faces):
-        for j in range(1, len(vi) - 1):
-            tri_v.append((vi[0], vi[j], vi[j + 1]))
-            tri_t.append((ti[0], ti[j], ti[j + 1]))
-            owner.append(k)
+    vi, ti, counts = _face_corners(lines)
+    good = counts >= 3
+    if not good.any():
+        return MaterialUV()
+    # fan triangulation: face k with n corners starting at s gives (s, s+j, s+j+1), j = 1 .. n-2
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    tris = np.where(good, counts - 2, 0)
+    owner = np.repeat(np.arange(len(counts)), tris)
+    j = np.arange(tris.sum()) - np.repeat(np.cumsum(tris) - tris, tris) + 1
+    first = start[owner]
+    corner = np.stack([first, first + j, first + j + 1], axis=1)
     try:
-        P = v[_index(np.asarray(tri_v), len(v))]
-        T = t[_index(np.asarray(tri_t), len(t))]
+        P = v[_index(vi[corner], len(v))]
+        T = t[_index(ti[corner], len(t))]
     except IndexError:
         return MaterialUV()
-    owner = np.asarray(owner)
     a3 = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
     e1, e2 = T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]
     a2 = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-    face_a3 = np.bincount(owner, a3, minlength=len(faces))
-    face_a2 = np.bincount(owner, a2, minlength=len(faces))
+    face_a3 = np.bincount(owner, a3, minlength=len(counts))[good]
+    face_a2 = np.bincount(owner, a2, minlength=len(counts))[good]
     ok = (face_a2 > 1e-10) & (face_a3 > 1e-8)
     used = T.reshape(-1, 2)
     span = float(np.max(used.max(axis=0) - used.min(axis=0)))
     cm = float(np.median(np.sqrt(face_a3[ok] / face_a2[ok]))) if ok.any() else None
-    return MaterialUV(len(faces), span, cm)
+    return MaterialUV(int(good.sum()), span, cm)
 
 
 @dataclass(frozen=True)
@@ -365,9 +376,25 @@ def _catalog_scale(entry: dict, extents: tuple) -> float:
     return float(np.sqrt(size[0] * size[1] / (box[0] * box[1])))
 
 
+def parallel_map(fn, items: list) -> list:
+    """fn over items on every CPU, results in order (fn must be a module-level function)."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    workers = min(len(items), os.cpu_count() or 1)
+    if workers <= 1:
+        return [fn(x) for x in items]
+    with ProcessPoolExecutor(workers) as pool:
+        return list(pool.map(fn, items, chunksize=4))
+
+
+def _obj_stats_job(job: tuple[Path, set[str]]) -> ObjStats:
+    return obj_stats(*job)
+
+
 def sh3d_texture_uses(catalogs: Path) -> tuple[list[TextureUse], int]:
     """Every (model, material, image) of the furniture libraries, and how many references miss their file."""
-    uses, missing = [], 0
+    models, missing = [], 0
     for lib in sorted(p for p in catalogs.iterdir() if p.is_dir()):
         props_file = lib / "PluginFurnitureCatalog.properties"
         if not props_file.is_file():
@@ -386,14 +413,16 @@ def sh3d_texture_uses(catalogs: Path) -> tuple[list[TextureUse], int]:
                         missing += 1
                         continue
                     maps[material] = image
-            if not maps:
-                continue
-            stats = obj_stats(obj, set(maps))
-            scale = _catalog_scale(entry, stats.extents)
-            for material, image in sorted(maps.items()):
-                uses.append(TextureUse(lib.name, folder.name, entry.get("name", folder.name),
-                                       entry.get("category", ""), entry.get("creator", ""),
-                                       material, image, stats.materials.get(material, MaterialUV()), scale))
+            if maps:
+                models.append((lib.name, entry, obj, maps))
+    stats = parallel_map(_obj_stats_job, [(obj, set(maps)) for _, _, obj, maps in models])
+    uses = []
+    for (library, entry, obj, maps), st in zip(models, stats):
+        scale = _catalog_scale(entry, st.extents)
+        for material, image in sorted(maps.items()):
+            uses.append(TextureUse(library, obj.parent.name, entry.get("name", obj.parent.name),
+                                   entry.get("category", ""), entry.get("creator", ""),
+                                   material, image, st.materials.get(material, MaterialUV()), scale))
     return uses, missing
 
 

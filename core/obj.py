@@ -1,0 +1,301 @@
+"""A small Wavefront OBJ + MTL reader: triangles, groups and materials as numpy arrays.
+
+Enough for the Sweet Home 3D furniture libraries: `v`, `vt` (counted only),
+`f` with any polygon size (triangulated as a fan), negative (relative)
+indices, `g`/`o` group names, `usemtl`, `mtllib`; MTL `newmtl`, `Kd`,
+`d`/`Tr` and `map_Kd`. Normals, lines, points and smoothing groups are
+ignored. Text is UTF-8 when it decodes as such, else latin-1 (several of
+these files were written by Windows tools), and a trailing backslash
+continues a line.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_KD = (0.8, 0.8, 0.8)  # what OBJ viewers show for a material they cannot find
+DEFAULT_GROUP = "default"
+DEFAULT_MATERIAL = "default"
+
+
+@dataclass
+class Material:
+    name: str
+    kd: tuple = DEFAULT_KD
+    opacity: float = 1.0
+    texture: str | None = None  # the map_Kd value as written (a path, maybe with options removed)
+    found: bool = True  # False when no MTL defines it
+
+
+@dataclass
+class ObjMesh:
+    vertices: np.ndarray  # (V, 3) float64, as in the file
+    triangles: np.ndarray  # (F, 3) int64 indices into vertices
+    tri_group: np.ndarray  # (F,) int64 index into groups
+    tri_material: np.ndarray  # (F,) int64 index into materials
+    groups: list  # group names, in order of first use by a face
+    materials: list  # Material per index, in order of first use by a face
+    mtllibs: list = field(default_factory=list)  # mtllib file names as written
+    n_texcoords: int = 0
+
+    @property
+    def material_names(self) -> list:
+        return [m.name for m in self.materials]
+
+
+def decode_text(data: bytes) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+def _logical_lines(text: str):
+    """Lines with `\\` continuations joined and comments stripped."""
+    pending = ""
+    for raw in text.splitlines():
+        line = raw.rstrip()
+        if line.endswith("\\"):
+            pending += line[:-1] + " "
+            continue
+        line = pending + line
+        pending = ""
+        line = line.strip()
+        # Only whole-line comments: material names and texture paths may hold a '#'.
+        if line and not line.startswith("#"):
+            yield line
+    if pending.strip():
+        yield pending.strip()
+
+
+def _texture_path(args: list) -> str | None:
+    """The file name of a map_Kd statement, skipping options such as `-s 1 1 1`."""
+    # Options take numeric arguments; the path is what is left after them.
+    # Paths may contain spaces, so keep everything from the first non-option token.
+    i = 0
+    while i < len(args) and args[i].startswith("-"):
+        i += 1
+        while i < len(args) and _is_number(args[i]):
+            i += 1
+    rest = " ".join(args[i:]).strip()
+    return rest or None
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+        return True
+    except ValueError:
+        return False
+
+
+def parse_mtl(text: str) -> dict:
+    """Materials of an MTL text by name."""
+    materials: dict = {}
+    current = None
+    for line in _logical_lines(text):
+        key, _, rest = line.partition(" ")
+        key = key.lower()
+        args = rest.split()
+        if key == "newmtl":
+            name = rest.strip() or DEFAULT_MATERIAL
+            current = materials[name] = Material(name)
+        elif current is None:
+            continue
+        elif key == "kd" and len(args) >= 3:
+            try:
+                current.kd = tuple(float(a) for a in args[:3])
+            except ValueError:
+                pass
+        elif key == "d" and args:
+            try:
+                current.opacity = float(args[-1])
+            except ValueError:
+                pass
+        elif key == "tr" and args:
+            try:
+                current.opacity = 1.0 - float(args[-1])
+            except ValueError:
+                pass
+        elif key == "map_kd":
+            current.texture = _texture_path(rest.split())
+    return materials
+
+
+def read_mtl(path) -> dict:
+    return parse_mtl(decode_text(Path(path).read_bytes()))
+
+
+class _Indexer:
+    """Names to indices in order of first use."""
+
+    def __init__(self):
+        self.names: list = []
+        self.index: dict = {}
+
+    def __call__(self, name: str) -> int:
+        if name not in self.index:
+            self.index[name] = len(self.names)
+            self.names.append(name)
+        return self.index[name]
+
+
+def parse_obj(text: str, materials: dict | None = None) -> ObjMesh:
+    """Parse OBJ text; `materials` (name -> Material) are what the MTL files define."""
+    materials = materials or {}
+    vertex_lines: list = []
+    n_texcoords = 0
+    # Per polygon: its index text, the vertex count when it was read (for
+    # negative indices), its group and material; triangulated in one go below.
+    face_texts: list = []
+    face_n_vertices: list = []
+    face_group: list = []
+    face_material: list = []
+    groups, used_materials = _Indexer(), _Indexer()
+    group_name, material_name = DEFAULT_GROUP, DEFAULT_MATERIAL
+    mtllibs: list = []
+
+    for line in _logical_lines(text):
+        key, _, rest = line.partition(" ")
+        if key == "v":
+            vertex_lines.append(rest)
+        elif key == "f":
+            face_texts.append(rest)
+            face_n_vertices.append(len(vertex_lines))
+            face_group.append(groups(group_name))
+            face_material.append(used_materials(material_name))
+        elif key == "vt":
+            n_texcoords += 1
+        elif key in ("g", "o"):
+            group_name = rest.strip() or DEFAULT_GROUP
+        elif key == "usemtl":
+            material_name = rest.strip() or DEFAULT_MATERIAL
+        elif key == "mtllib":
+            mtllibs.append(rest.strip())
+
+    vertices = _parse_vertices(vertex_lines)
+    triangles, face_of_triangle = _triangulate(face_texts, np.asarray(face_n_vertices, dtype=np.int64))
+    return ObjMesh(
+        vertices=vertices,
+        triangles=triangles,
+        tri_group=np.asarray(face_group, dtype=np.int64)[face_of_triangle],
+        tri_material=np.asarray(face_material, dtype=np.int64)[face_of_triangle],
+        groups=groups.names,
+        materials=[materials.get(name) or Material(name, found=False) for name in used_materials.names],
+        mtllibs=mtllibs,
+        n_texcoords=n_texcoords,
+    )
+
+
+def _corner_indices(face_texts: list) -> tuple:
+    """Flat vertex indices as written (1-based or negative) and the corner count per face."""
+    tokens, counts = [], []
+    for text in face_texts:
+        corners = text.split()
+        counts.append(len(corners))
+        tokens.extend(c.split("/", 1)[0] for c in corners)
+    try:
+        flat = np.asarray(tokens, dtype=np.int64) if tokens else np.zeros(0, dtype=np.int64)
+    except ValueError:
+        # A corner without a vertex index ('/2/3' or garbage) spoils its face only.
+        flat = np.asarray([int(t) if t.lstrip("-").isdigit() else 0 for t in tokens], dtype=np.int64)
+    return flat, np.asarray(counts, dtype=np.int64)
+
+
+def _triangulate(face_texts: list, face_n_vertices: np.ndarray) -> tuple:
+    """Fan triangles (F, 3) of the polygons and the polygon of each triangle.
+
+    A polygon with fewer than three corners or with an index outside the
+    vertices read so far is dropped, as OBJ viewers do.
+    """
+    flat, counts = _corner_indices(face_texts)
+    n_faces = len(counts)
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) if n_faces else counts
+    face_of_corner = np.repeat(np.arange(n_faces), counts)
+    limit = face_n_vertices[face_of_corner] if n_faces else flat
+    absolute = np.where(flat > 0, flat - 1, limit + flat)  # 0 stays invalid: limit + 0 is out of range
+    bad_corner = (absolute < 0) | (absolute >= limit)
+    bad_face = np.zeros(n_faces, dtype=bool)
+    np.logical_or.at(bad_face, face_of_corner, bad_corner)
+    keep = ~bad_face & (counts >= 3)
+    n_triangles = np.where(keep, counts - 2, 0)
+    face_of_triangle = np.repeat(np.arange(n_faces), n_triangles)
+    # The j-th triangle of a face is (corner 0, corner j+1, corner j+2).
+    first_triangle = np.cumsum(n_triangles) - n_triangles
+    j = np.arange(len(face_of_triangle)) - first_triangle[face_of_triangle]
+    base = starts[face_of_triangle]
+    triangles = np.stack([absolute[base], absolute[base + j + 1], absolute[base + j + 2]], axis=1)
+    return triangles.reshape(-1, 3).astype(np.int64), face_of_triangle
+
+
+def _parse_vertices(lines: list) -> np.ndarray:
+    """(V, 3) positions; the optional w or vertex colours after x y z are dropped."""
+    if not lines:
+        return np.zeros((0, 3), dtype=np.float64)
+    try:
+        rows = [line.split()[:3] for line in lines]
+        return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
+    except ValueError:
+        # A malformed line: parse one by one, a bad coordinate becomes 0.
+        out = np.zeros((len(lines), 3), dtype=np.float64)
+        for i, line in enumerate(lines):
+            for j, token in enumerate(line.split()[:3]):
+                try:
+                    out[i, j] = float(token)
+                except ValueError:
+                    pass
+        return out
+
+
+def _split_mtllib(value: str, folder: Path) -> list:
+    """An mtllib value names one or more files; a single name may contain spaces."""
+    if (folder / value).is_file():
+        return [folder / value]
+    return [folder / name for name in value.split()]
+
+
+def read_obj(path, extra_mtl: list | tuple = ()) -> ObjMesh:
+    """Read an OBJ file with the MTL files it names (relative to its folder).
+
+    `extra_mtl` are MTL files read first, so the file's own definitions win:
+    Sweet Home 3D's default catalog uses its loader's built-in materials
+    (amber, flgrey, ...) without any mtllib.
+    """
+    path = Path(path)
+    text = decode_text(path.read_bytes())
+    materials: dict = {}
+    for extra in extra_mtl:
+        materials.update(read_mtl(extra))
+    for value in re.findall(r"^mtllib[ \t]+(.+?)\s*$", text, flags=re.MULTILINE):
+        for mtl in _split_mtllib(value, path.parent):
+            if mtl.is_file():
+                materials.update(read_mtl(mtl))
+    return parse_obj(text, materials)
+
+
+def resolve_texture(texture: str | None, folder) -> Path | None:
+    """The texture file of a map_Kd value, looked up beside the MTL.
+
+    Designers' exporters left absolute paths such as
+    `C:/Documents and Settings/.../WoodFine0031.jpg`; the file that ships is
+    the one with the same base name in the model's folder.
+    """
+    if not texture:
+        return None
+    folder = Path(folder)
+    candidate = folder / texture.replace("\\", "/")
+    if candidate.is_file():
+        return candidate
+    base = texture.replace("\\", "/").rsplit("/", 1)[-1]
+    candidate = folder / base
+    if candidate.is_file():
+        return candidate
+    lower = base.lower()
+    for item in folder.iterdir() if folder.is_dir() else ():
+        if item.name.lower() == lower:
+            return item
+    return None
