@@ -85,18 +85,22 @@ def extract_palette(
 ) -> Palette:
     """The paper's palette of a region: the `size` largest of `clusters` K-means bins."""
     from sklearn.cluster import KMeans
+    from threadpoolctl import threadpool_limits
 
     pixels = as_pixels(image)
     rng = np.random.default_rng(seed)
     if len(pixels) > max_samples:
         pixels = pixels[rng.choice(len(pixels), max_samples, replace=False)]
-    distinct = np.unique(np.round(pixels * 255).astype(np.uint8), axis=0)
-    k = min(clusters, len(distinct))
+    q = np.round(pixels * 255).astype(np.int64)
+    distinct = len(np.unique((q[:, 0] << 16) | (q[:, 1] << 8) | q[:, 2]))
+    k = min(clusters, distinct)
     if k <= 1:
         centers = pixels.mean(axis=0, keepdims=True)
         counts = np.array([len(pixels)], dtype=np.float64)
     else:
-        with warnings.catch_warnings():
+        # One thread: a 4,096-pixel K-means is too small to gain from more, and
+        # OpenMP threads on a busy machine make it ten times slower.
+        with warnings.catch_warnings(), threadpool_limits(1):
             # Near-duplicate pixels can leave fewer distinct clusters than k.
             warnings.simplefilter("ignore")
             km = KMeans(n_clusters=k, n_init=1, max_iter=100, random_state=seed)

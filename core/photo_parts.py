@@ -48,6 +48,10 @@ WORK_SIDE = 320
 GRABCUT_STRIP = 0.06      # share of the crop's width/height along each side
 GRABCUT_CORES = (0.2, 0.4)  # the core's width and height as a share of the crop's, tried in order
 GRABCUT_ITERATIONS = 5
+# GrabCut runs at most this size on the long side and its mask is scaled up:
+# its cost is about a second per 50,000 pixels, and a mask needs less detail
+# than the parts do.
+GRABCUT_SIDE = 160
 
 # --- plausibility of a mask --------------------------------------------------------
 MIN_PIXELS = 400          # fewer mask pixels at working size: parts and palettes would be noise
@@ -61,7 +65,7 @@ SPECK = 0.01              # pieces under this share of the mask are noise, dropp
 
 # --- parts -------------------------------------------------------------------------
 MAX_PARTS = 4
-SAMPLE = 2500             # pixels K-means and the silhouette work on
+SAMPLE = 2000             # pixels K-means and the silhouette work on
 L_WEIGHT = 0.6            # lightness counts less than chroma: shading changes L, not the material
 POSITION_WEIGHT = 8.0     # ΔE units across the object's full extent: a little, to split same-coloured
                           # parts only when colour barely differs
@@ -130,6 +134,14 @@ def resize_area(arr: np.ndarray, shape: tuple) -> np.ndarray:
 def work_shape(h: int, w: int, side: int = WORK_SIDE) -> tuple:
     scale = min(1.0, side / max(h, w))
     return max(2, int(round(h * scale))), max(2, int(round(w * scale)))
+
+
+def upscale_mask(mask: np.ndarray, shape: tuple) -> np.ndarray:
+    """Nearest-neighbour upscaling of a mask to `shape`."""
+    h, w = mask.shape
+    rows = (np.arange(shape[0]) * h) // shape[0]
+    cols = (np.arange(shape[1]) * w) // shape[1]
+    return mask[rows[:, None], cols[None, :]]
 
 
 def polygon_mask(shape: tuple, points) -> np.ndarray:
@@ -284,7 +296,7 @@ def choose_clusters(features: np.ndarray, max_parts: int, seed: int) -> tuple:
     for k in range(2, max_parts + 1):
         if len(np.unique(sample.round(3), axis=0)) < k:
             break
-        km = KMeans(n_clusters=k, n_init=3, random_state=seed).fit(sample)
+        km = KMeans(n_clusters=k, n_init=1, random_state=seed).fit(sample)
         if len(np.unique(km.labels_)) < 2:
             break
         score = float(silhouette_score(sample, km.labels_, sample_size=min(1500, len(sample)),
@@ -383,8 +395,10 @@ def segment_object(image, *, mask=None, box=None, seed: int = 0, max_parts: int 
         method = "mask"
     else:
         check_uniform(crop)
+        small_shape = work_shape(*shape, side=GRABCUT_SIDE)
+        small = np.clip(resize_area(crop, small_shape), 0.0, 1.0) if small_shape != shape else crop
         for core in GRABCUT_CORES:
-            sub = clean_mask(grabcut_mask(crop, core=core, seed=seed))
+            sub = clean_mask(upscale_mask(grabcut_mask(small, core=core, seed=seed), shape))
             problem = mask_problem(sub, from_box=True)
             if not problem:
                 break

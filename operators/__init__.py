@@ -6,12 +6,4 @@ from . import retexture, theme
 
 classes = (*theme.classes, *retexture.classes)
 
-
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)

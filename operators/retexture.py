@@ -6,7 +6,7 @@ import numpy as np
 from ..bridge import library, materials, mesh, slots
 from ..core import retexture
 from ..core.errors import ColorizerError
-from .selection import selected_meshes
+from .selection import meshes_or_report, selected_meshes
 
 
 def _original_material(obj, index):
@@ -90,10 +90,8 @@ class FCOL_OT_guess_categories(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        try:
-            objects, _ = selected_meshes(context)
-        except ColorizerError as exc:
-            self.report({"ERROR"}, str(exc))
+        objects = meshes_or_report(self, context)
+        if objects is None:
             return {"CANCELLED"}
         for obj in objects:
             obj.fcol.slots.clear()
@@ -109,10 +107,8 @@ class FCOL_OT_restore_originals(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        try:
-            objects, _ = selected_meshes(context)
-        except ColorizerError as exc:
-            self.report({"ERROR"}, str(exc))
+        objects = meshes_or_report(self, context)
+        if objects is None:
             return {"CANCELLED"}
         restored = [obj.name for obj in objects if materials.restore_originals(obj)]
         materials.purge_unused_swatch_materials()

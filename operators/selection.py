@@ -21,3 +21,13 @@ def selected_meshes(context):
     if not meshes:
         raise ColorizerError("No selected object can be colorized: " + ", ".join(skipped))
     return meshes, skipped
+
+
+def meshes_or_report(operator, context):
+    """The selected meshes, or None after reporting why there are none."""
+    try:
+        meshes, _ = selected_meshes(context)
+    except ColorizerError as exc:
+        operator.report({"ERROR"}, str(exc))
+        return None
+    return meshes

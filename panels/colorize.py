@@ -3,12 +3,15 @@
 import bpy
 
 
-class FCOL_PT_colorize(bpy.types.Panel):
-    bl_idname = "FCOL_PT_colorize"
-    bl_label = "Furniture Colorizer"
+class SidebarTab:
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "Colorize"
+
+
+class FCOL_PT_colorize(SidebarTab, bpy.types.Panel):
+    bl_idname = "FCOL_PT_colorize"
+    bl_label = "Furniture Colorizer"
 
     def draw(self, context):
         layout = self.layout
@@ -16,12 +19,9 @@ class FCOL_PT_colorize(bpy.types.Panel):
         layout.operator("fcol.restore_originals", icon="LOOP_BACK")
 
 
-class FCOL_PT_theme(bpy.types.Panel):
+class FCOL_PT_theme(SidebarTab, bpy.types.Panel):
     bl_idname = "FCOL_PT_theme"
     bl_label = "Colour Theme"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Colorize"
     bl_parent_id = "FCOL_PT_colorize"
 
     def draw(self, context):
@@ -40,12 +40,9 @@ class FCOL_PT_theme(bpy.types.Panel):
         layout.operator("fcol.theme_to_palette", icon="EXPORT")
 
 
-class FCOL_PT_options(bpy.types.Panel):
+class FCOL_PT_options(SidebarTab, bpy.types.Panel):
     bl_idname = "FCOL_PT_options"
     bl_label = "Options"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Colorize"
     bl_parent_id = "FCOL_PT_colorize"
     bl_options = {"DEFAULT_CLOSED"}
 
@@ -61,12 +58,9 @@ class FCOL_PT_options(bpy.types.Panel):
         layout.prop(settings, "library_path")
 
 
-class FCOL_PT_slots(bpy.types.Panel):
+class FCOL_PT_slots(SidebarTab, bpy.types.Panel):
     bl_idname = "FCOL_PT_slots"
     bl_label = "Material Slots"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Colorize"
     bl_parent_id = "FCOL_PT_colorize"
 
     @classmethod

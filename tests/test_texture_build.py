@@ -227,3 +227,13 @@ def test_texture_jargon_does_not_make_wood_a_tile():
     use = ts.TextureUse("L", "m", "Table", "Office", "", "alder_wood_tileable", Path("alder_tileable.jpg"),
                         ts.MaterialUV(), 1.0)
     assert materials.guess_from_names(*bt._use_names(use)) == "wood"
+
+
+def test_garden_rocks_are_outdoor_but_a_rocking_chair_is_not():
+    def use(image, material, model):
+        return ts.TextureUse("L", "m", model, "", "", material, Path(image), ts.MaterialUV(), 1.0)
+
+    assert bt._is_outdoor(use("rock01.jpg", "Material", "Rock"))
+    assert bt._is_outdoor(use("1K-cave_rock_1-diffuse.jpg", "stone", "Stone lantern"))
+    assert bt._is_outdoor(use("texture.jpg", "LeavesAndBark", "Tree"))
+    assert not bt._is_outdoor(use("wood.jpg", "rocking_chair_wood", "Rocking chair"))

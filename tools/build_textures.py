@@ -26,16 +26,18 @@ import os
 import re
 import sys
 import time
-
-# One OpenMP thread for K-means: palettes then do not depend on the machine's
-# core count, and a process per core (parallel_map) is faster than threads
-# competing on a shared two-core machine (0.12 s vs 0.36 s a palette, measured).
-os.environ["OMP_NUM_THREADS"] = "1"
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-from PIL import Image
+# One OpenMP thread for K-means, set before numpy and scikit-learn load: the
+# palettes then do not depend on the machine's core count (with 2 threads 6 of
+# 1,038 palettes differed in a hex digit), and a process per core
+# (parallel_map) beats threads on a busy two-core machine (0.12 s vs 0.36 s a
+# palette, measured).
+os.environ["OMP_NUM_THREADS"] = "1"
+
+import numpy as np  # noqa: E402
+from PIL import Image  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -58,7 +60,8 @@ JPEG_QUALITY = 85
 # --- the tileability test (see baked_reasons) ---------------------------------
 ANALYSIS_SIDE = 128      # measured on a box-filtered copy of at most this size
 MIN_SIDE = 32            # smaller images are icons/decals, not material swatches
-MAX_ASPECT = 3.0         # a swatch more than 3x longer than wide is a decal strip (ambientCG Rust001)
+MAX_ASPECT = 3.5         # longer than 3.5x its width: a decal or trim strip (ambientCG Rust001, 128x32),
+                         # not a material; the longest real swatch kept is a 3.3:1 basket-slat wood
 MAX_TRANSPARENT = 0.05   # a cut-out (leaves, nets) is not a surface material
 CONSTANT_STEP = 0.3      # mean ΔE step between neighbouring lines below this: no change along the axis
 FLAT_BORDER = 0.6        # wrap seam / mean step below this, and
@@ -90,8 +93,8 @@ LICENCE_URLS = {
     "CC-BY-3.0-US": "https://creativecommons.org/licenses/by/3.0/us/",
     "GPL-2.0-or-later": "https://www.gnu.org/licenses/old-licenses/gpl-2.0.html",
 }
-# Textures of the application catalog that are not interior materials.
-JAR_OUTDOOR = {"Sky", "Grass", "Box tree", "Paving stone"}
+# Textures of the application catalog that are not interior materials (besides its 'Sky' category).
+JAR_OUTDOOR = {"Grass", "Box tree", "Paving stone"}
 TILE_RANGE_M = (0.1, 3.0)    # a furniture estimate outside this is a UV accident, not a material scale
 
 
@@ -191,6 +194,8 @@ def baked_reasons(image: Image.Image, uv_span: float = 0.0) -> list[str]:
     reasons = []
     if min(image.size) < MIN_SIDE:
         reasons.append("too_small")
+    if max(image.size) > MAX_ASPECT * min(image.size):
+        reasons.append("decal_strip")
     if transparent_fraction(image) > MAX_TRANSPARENT:
         reasons.append("cut_out")
     m = tileability(to_float(image, ANALYSIS_SIDE))
@@ -267,6 +272,15 @@ def tile_from_uv(cm_per_uv: list[float], category: str) -> float:
 # sources -> candidates
 # ------------------------------------------------------------------------------
 
+JAR_ORIGIN = "Sweet Home 3D application"
+
+
+def tally(counts: dict, bucket: str, origin: str, n: int = 1) -> None:
+    """Count n images left out for `bucket`, in total and for their source."""
+    counts[bucket] += n
+    per = counts["by_source"].setdefault(origin, {})
+    per[bucket] = per.get(bucket, 0) + n
+
 def ambientcg_candidates(sheet_dir: Path, counts: dict) -> list[Candidate]:
     out = []
     for sheet in sorted(sheet_dir.glob("*.webp")):
@@ -282,11 +296,11 @@ def ambientcg_candidates(sheet_dir: Path, counts: dict) -> list[Candidate]:
         category = src.AMBIENTCG_SHEETS[name]
         counts["sheets"][name] = len(boxes)
         if category is None:
-            counts["outdoor"] += len(boxes)
+            tally(counts, "outdoor", "ambientCG", len(boxes))
             continue
         for k, (y0, y1, x0, x1) in enumerate(boxes, start=1):
             if max(y1 - y0, x1 - x0) > MAX_ASPECT * min(y1 - y0, x1 - x0):
-                counts["baked_uv"] += 1
+                tally(counts, "baked_uv", "ambientCG")
                 counts["decal_strip"] += 1
                 continue
             out.append(Candidate(
@@ -302,6 +316,17 @@ def ambientcg_candidates(sheet_dir: Path, counts: dict) -> list[Candidate]:
 # Texture jargon that says an image repeats, not that it shows ceramic tiles
 # ('alder_tileable.jpg', 'tilewood.jpg'); core's keyword 'tile' would match it.
 TEXTURE_JARGON = re.compile(r"tileabl\w*|seamless|tile(?=wood)", re.IGNORECASE)
+
+
+# The outdoor ambientCG families, as words in a texture's file or material name:
+# rocks of a garden model are left out like the Rock sheet is.
+OUTDOOR_WORDS = re.compile(r"(?:^|[^a-z])(rocks?|grass|bark|leaf|leaves|soil|ground|gravel|asphalt|moss|snow|"
+                           r"roofs?|pebbles?|paving|thatch)(?![a-z])")
+
+
+def _is_outdoor(use: src.TextureUse) -> bool:
+    names = (use.image.stem, use.material)
+    return any(OUTDOOR_WORDS.search(re.sub(r"([a-z])([A-Z])", r"\1 \2", n).lower()) for n in names)
 
 
 def _use_names(use: src.TextureUse) -> tuple[str, ...]:
@@ -324,9 +349,17 @@ def sh3d_candidates(cache: Path, counts: dict) -> list[Candidate]:
         # The copy under the freest licence represents identical files.
         group.sort(key=lambda u: (LICENCE_RANK[LICENCES[u.library]], u.library, u.model_id, u.material))
         files = sorted({u.image for u in group})
-        counts["exact_copies"] += len(files) - 1
         first = group[0]
+        origin = f"Sweet Home 3D {first.library}"
+        counts["exact_copies"] += len(files) - 1
+        tally(counts, "duplicates", origin, len(files) - 1)
+        if any(_is_outdoor(u) for u in group):
+            tally(counts, "outdoor", origin)
+            continue
         category = next((c for u in group if (c := materials.guess_from_names(*_use_names(u)))), None)
+        if category is None:
+            tally(counts, "no_category", origin)
+            continue
         image = Image.open(first.image)
         image.load()
         licence = LICENCES[first.library]
@@ -336,8 +369,8 @@ def sh3d_candidates(cache: Path, counts: dict) -> list[Candidate]:
             category=category, image=image,
             source=f"Sweet Home 3D {first.library} / {first.model_id} / {first.image.name}",
             licence=licence, attribution=first.creator or first.library,
-            tile_size_m=tile_from_uv(scale_cm, category) if category else 0.0,
-            origin=f"Sweet Home 3D {first.library}", thumb_side=THUMB_SH3D,
+            tile_size_m=tile_from_uv(scale_cm, category),
+            origin=origin, thumb_side=THUMB_SH3D,
             uv_span=max(u.uv.uv_span for u in group),
             credit={"library": first.library, "model": first.model_name, "folder": first.model_id,
                     "file": first.image.name, "creator": first.creator}))
@@ -349,9 +382,12 @@ def jar_candidates(cache: Path, counts: dict) -> list[Candidate]:
     out = []
     for t in src.jar_textures(jar_root):
         if t.category == "Sky" or t.name in JAR_OUTDOOR:
-            counts["outdoor"] += 1
+            tally(counts, "outdoor", JAR_ORIGIN)
             continue
         category = materials.guess_from_names(t.image.stem, t.name, t.category)   # 'Wall' -> paint
+        if category is None:
+            tally(counts, "no_category", JAR_ORIGIN)
+            continue
         image = Image.open(t.image)
         image.load()
         out.append(Candidate(
@@ -359,7 +395,7 @@ def jar_candidates(cache: Path, counts: dict) -> list[Candidate]:
             source=f"Sweet Home 3D application textures catalog / {t.name} / {t.image.name}",
             licence="GPL-2.0-or-later", attribution=f"{t.creator} (Emmanuel Puybaret)",
             tile_size_m=round(t.width_cm / 100.0, 3) if t.width_cm > 0 else 0.0,
-            origin="Sweet Home 3D application", thumb_side=THUMB_SH3D,
+            origin=JAR_ORIGIN, thumb_side=THUMB_SH3D,
             uv_span=TILED_UV_SPAN,   # made to be repeated over floors and walls
             credit={"library": "application", "model": t.name, "file": t.image.name, "creator": t.creator}))
     return out
@@ -439,7 +475,7 @@ def attribution_markdown(kept: list[Candidate]) -> str:
             LICENCE_URLS["CC0-1.0"],
             "",
         ]
-    jar = [c for c in kept if c.origin == "Sweet Home 3D application"]
+    jar = [c for c in kept if c.origin == JAR_ORIGIN]
     if jar:
         lines += [
             "## Sweet Home 3D application textures (GPL-2.0-or-later)",
@@ -494,26 +530,26 @@ def folder_size_mb(path: Path) -> float:
 def build(sh3d: Path, out: Path, report_path: Path, sheet_dir: Path = AMBIENTCG_DIR) -> dict:
     t0 = time.time()
     counts = {"outdoor": 0, "no_category": 0, "baked_uv": 0, "duplicates": 0, "exact_copies": 0,
-              "missing_files": 0, "decal_strip": 0, "sheets": {}}
+              "missing_files": 0, "decal_strip": 0, "sheets": {}, "by_source": {}}
     candidates = ambientcg_candidates(sheet_dir, counts)
     candidates += sh3d_candidates(sh3d, counts)
     candidates += jar_candidates(sh3d, counts)
 
+    ids = [c.id for c in candidates]
+    if len(set(ids)) != len(ids):
+        raise SystemExit("two swatches got the same id; make the ids more specific")
     baked_why: dict[str, int] = {"decal_strip": counts["decal_strip"]} if counts["decal_strip"] else {}
     accepted = []
     for c in candidates:
-        if c.category is None:
-            counts["no_category"] += 1
-            continue
         if c.origin != "ambientCG":    # ambientCG materials are made seamless; the sheet crops are not tested
             why = baked_reasons(c.image, c.uv_span)
             if why:
-                counts["baked_uv"] += 1
+                tally(counts, "baked_uv", c.origin)
                 for w in why:
                     baked_why[w] = baked_why.get(w, 0) + 1
                 continue
         if c.tile_size_m <= 0:
-            c = replace(c, tile_size_m=materials.category(c.category).tile_size_m)
+            c.tile_size_m = materials.category(c.category).tile_size_m
         c.image = c.image.convert("RGB")
         accepted.append(c)
 
@@ -523,7 +559,9 @@ def build(sh3d: Path, out: Path, report_path: Path, sheet_dir: Path = AMBIENTCG_
     dup_of = dedupe(sigs)
     kept = [c for c, d in zip(accepted, dup_of) if d is None]
     duplicates = [{"dropped": c.source, "kept": accepted[d].id} for c, d in zip(accepted, dup_of) if d is not None]
-    counts["duplicates"] = len(duplicates) + counts["exact_copies"]
+    for c, d in zip(accepted, dup_of):
+        if d is not None:
+            tally(counts, "duplicates", c.origin)
 
     out.mkdir(parents=True, exist_ok=True)
     write_library(kept, out)
@@ -538,15 +576,17 @@ def build(sh3d: Path, out: Path, report_path: Path, sheet_dir: Path = AMBIENTCG_
         "per_category": {k: v for k, v in per_category.items() if v},
         "per_source": per_source,
         "excluded": {k: counts[k] for k in ("outdoor", "baked_uv", "no_category", "duplicates")},
+        # Every image is counted once: kept, or in one of these; copies of one file count as duplicates.
         "excluded_detail": {
             "baked_uv_reasons": dict(sorted(baked_why.items())),
             "duplicates_exact_copies": counts["exact_copies"],
             "duplicates_near_identical": len(duplicates),
             "mtl_references_without_file": counts["missing_files"],
         },
+        "excluded_per_source": {k: counts["by_source"][k] for k in sorted(counts["by_source"])},
         "ambientcg_sheets": counts["sheets"],
-        "thresholds": {"flat_border": FLAT_BORDER, "uniform_border": UNIFORM_BORDER, "seam_max": SEAM_MAX, "seam_max_tiled": SEAM_MAX_TILED,
-                       "tiled_uv_span": TILED_UV_SPAN, "patchy_max_de": PATCHY_MAX,
+        "thresholds": {"flat_border": FLAT_BORDER, "uniform_border": UNIFORM_BORDER, "seam_max": SEAM_MAX,
+                       "seam_max_tiled": SEAM_MAX_TILED, "tiled_uv_span": TILED_UV_SPAN, "patchy_max_de": PATCHY_MAX,
                        "min_side_px": MIN_SIDE, "max_aspect": MAX_ASPECT, "duplicate_mean_de": DUPLICATE_DE},
         "duplicates": duplicates,
         "size_mb": folder_size_mb(out),

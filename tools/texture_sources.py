@@ -199,7 +199,7 @@ def read_properties(path: Path) -> dict[str, str]:
     out: dict[str, str] = {}
     logical = ""
     for raw in text.splitlines():
-        line = raw.lstrip() if not logical else raw.lstrip()
+        line = raw.lstrip()    # also the indent of a continuation line
         if not logical and (not line or line[0] in "#!"):
             continue
         if line.endswith("\\") and not line.endswith("\\\\"):

@@ -480,7 +480,7 @@ ROLE_KEYWORDS = {
              "perna", "pie=", "patte", "pota", "caster", "wheel", "rueda", "roulette", "ruota"),
     "frame": ("frame", "struct", "estruct", "struttur", "chassis", "gestell", "rahmen", "marco=", "telaio",
               "armazon", "cadre=", "bastidor", "montant", "estructura"),
-    "top": ("top=", "tabletop", "tablero", "plateau", "piano=", "encimera", "worktop", "countertop", "tapa=",
+    "top": ("top=", "tabletop", "tablecloth", "nappe", "mantel", "tovaglia", "tischdecke", "tablero", "plateau", "piano=", "encimera", "worktop", "countertop", "tapa=",
             "desktop", "sobre=", "plan=", "taulell"),
     "base": ("base", "pedestal", "socle", "zocalo", "sockel", "stand=", "soporte", "piedistallo", "basamento"),
     "door": ("door", "deur", "puerta", "porte", "anta=", "ante=", "tur=", "porta=", "hoja=", "portes"),
@@ -493,8 +493,9 @@ ROLE_KEYWORDS = {
               "spiegel", "vidre"),
     "shade": ("shade", "lampshade", "pantalla", "abat", "paralum", "schirm", "tulipa", "globe", "diffuser",
               "difusor", "abajur", "cupula"),
-    "bulb": ("bulb", "bombill", "ampoule", "lampadin", "birne", "light=", "luz=", "lumiere", "emit", "emission",
-             "glow", "filament", "neon", "halogen", "foco="),
+    # Not 'light' or 'luz': designers call the whole lamp or its ceiling fitting so.
+    "bulb": ("bulb", "bombill", "ampoule", "lampadin", "birne", "emit", "emission", "glow", "filament", "halogen",
+             "foco="),
     "stem": ("stem", "pole=", "tige", "stelo", "tubo=", "tube=", "mast=", "column", "columna", "cable", "cord=",
              "chain", "cadena", "wire"),
     "rod": ("rod=", "barra", "tringle", "bastone", "stange", "riel", "varilla", "ring=", "rings=", "anilla", "anneau",
@@ -510,7 +511,7 @@ _KEYWORD_LIST = sorted(((k.rstrip("="), k.endswith("="), role) for role, ks in R
 
 # A role named that a category does not have, read in that category's vocabulary.
 _SEATING_ALIAS = {"headboard": "back", "pillow": "cushion", "mattress": "cushion", "bedclothes": "cushion",
-                  "base": "legs", "stem": "legs", "body": "frame"}
+                  "base": "frame", "stem": "legs", "body": "frame"}  # a sofa's 'base' is its plinth
 _TABLE_ALIAS = {"frame": "base", "body": "base", "stem": "base", "handle": "drawer", "door": "base", "shelf": "base"}
 _CASE_ALIAS = {"frame": "body", "base": "body", "stem": "legs", "seat": "body", "back": "body", "mirror": "glass"}
 ROLE_ALIASES = {
@@ -536,22 +537,35 @@ def name_words(text: str) -> list:
     return [w for w in re.split(r"[^a-z]+", text.translate(table).lower()) if w]
 
 
-def role_from_names(category: str, *names: str) -> str | None:
-    """The role of the category that the names mention, or None.
+# When one name holds several role words, the most specific part wins:
+# 'Door-Handles' is a handle, 'base_big_cushion' a cushion, 'Assise & Dossier'
+# (seat and back in one piece) a seat unless the geometry says back.
+SPECIFICITY = ("handle", "bulb", "glass", "pillow", "cushion", "drawer", "door", "shelf", "top", "seat", "back",
+               "arms", "headboard", "mattress", "bedclothes", "shade", "stem", "rod", "border", "legs", "curtain",
+               "rug", "frame", "body", "base")
 
-    Earlier names win; within a name the earliest word that says a role
-    ('Assise_&_Dossier', seat and back in one piece, is a seat), and for one
-    word the longest keyword ('armrest' over 'arm=').
-    """
+
+def roles_in_names(category: str, text: str) -> list:
+    """The roles of the category that a name's words say, most specific first."""
     vocabulary = roles.category(category).roles
     aliases = ROLE_ALIASES.get(category, {})
+    found = set()
+    for word in name_words(text):
+        for keyword, whole, role in _KEYWORD_LIST:  # longest keyword first: 'armrest' over 'arm='
+            if word == keyword if whole else word.startswith(keyword):
+                role = role if role in vocabulary else aliases.get(role)
+                if role in vocabulary:
+                    found.add(role)
+                    break
+    return sorted(found, key=SPECIFICITY.index)
+
+
+def role_from_names(category: str, *names: str) -> str | None:
+    """The most specific role the first name that says one says, or None."""
     for text in names:
-        for word in name_words(text):
-            for keyword, whole, role in _KEYWORD_LIST:
-                if word == keyword if whole else word.startswith(keyword):
-                    role = role if role in vocabulary else aliases.get(role)
-                    if role in vocabulary:
-                        return role
+        found = roles_in_names(category, text)
+        if found:
+            return found[0]
     return None
 
 
@@ -600,7 +614,7 @@ def seat_slabs(f: Features, category: str) -> tuple:
     return seat, 0.55
 
 
-def seating_rules(f: Features, soft: np.ndarray, category: str) -> list:
+def seating_rules(f: Features, soft: np.ndarray, hard: np.ndarray, category: str) -> list:
     """Legs, seat, back, arms, cushions and pillows of chairs, armchairs and sofas (front -Y, back +Y)."""
     out = [None] * f.n
     c, rl, rh, re_ = f.rel_center, f.rel_lo, f.rel_hi, f.rel_extent
@@ -614,34 +628,45 @@ def seating_rules(f: Features, soft: np.ndarray, category: str) -> list:
     # Arms float at elbow height, or, on upholstered pieces, are side panels down to the floor.
     arms = side & (rh[:, 2] >= seat_top + 0.05) & (rh[:, 2] <= 0.9) & (
         (rl[:, 2] >= seat_top - 0.2) | ((category != "chair") & (f.fill >= 0.4)))
-    # Loose soft pieces on the seat: a sofa's pillows, a chair's cushion.
-    loose = (soft & (f.fill >= 0.4) & (rl[:, 2] >= seat_top - 0.1) & (re_[:, 0] <= 0.4) & (re_[:, 1] <= 0.6)
-             & (re_[:, 2] <= 0.45))
+    # Loose soft pieces on the seat: a sofa's pillows, a chair's cushion. On a sofa
+    # anything not hard that is small and compact is one (many are flat-coloured).
+    bedding = ~hard if category == "sofa" else soft
+    loose = (bedding & (f.fill >= 0.4) & (rl[:, 2] >= seat_top - 0.1) & (re_[:, 0] <= 0.4) & (re_[:, 1] <= 0.5)
+             & (re_[:, 2] <= 0.45) & (f.footprint <= 0.1) & (rh[:, 2] <= 0.85))  # back cushions reach the top
     for i in range(f.n):
         if legs[i]:
             out[i] = "legs"
         elif seat[i]:
             out[i] = "seat"
+        elif loose[i]:
+            out[i] = "pillow" if category == "sofa" else "cushion"
         elif back[i]:
             out[i] = "back"
         elif arms[i]:
             out[i] = "arms"
-        elif loose[i]:
-            out[i] = "pillow" if category == "sofa" else "cushion"
     return out
 
 
 def table_rules(f: Features, transparent: np.ndarray) -> list:
-    """Top, glass and legs of tables and desks."""
+    """Top, glass and legs of tables and desks.
+
+    The top is the largest solid horizontal slab in the upper half (a desk's
+    hutch may stand above it) and every slab at its level (a top in boards).
+    Legs are thin uprights or sparse tubular pieces standing under it.
+    """
     out = [None] * f.n
-    candidates = (f.rel_hi[:, 2] >= 0.8) & (f.flat_up >= 0.5) & (f.footprint >= 0.3)
-    if candidates.any():
-        biggest = f.footprint[candidates].max()
-        # The top, and any other slab as large at the same height (a top in several boards).
-        top = candidates & (f.footprint >= 0.5 * biggest)
-    else:
-        top = np.zeros(f.n, dtype=bool)
-    legs = is_leg(f, max_top=0.97)
+    rl, rh, re_ = f.rel_lo, f.rel_hi, f.rel_extent
+    slab = (f.flat_up >= 0.5) & (re_[:, 2] <= 0.25) & (rh[:, 2] >= 0.5)
+    candidates = np.flatnonzero(slab & (f.footprint >= 0.3))
+    top = np.zeros(f.n, dtype=bool)
+    top_level = 1.0
+    if len(candidates):
+        main = candidates[np.argmax(f.footprint[candidates])]
+        top_level = rh[main, 2]
+        top = slab & (np.abs(rh[:, 2] - top_level) <= 0.05) & (f.footprint >= 0.03)
+        top[main] = True
+    under = (rl[:, 2] <= 0.05) & (rh[:, 2] <= top_level + 0.02)
+    legs = under & (is_leg(f, max_top=1.0) | (f.fill < 0.25)) & ~top
     for i in range(f.n):
         if transparent[i]:
             out[i] = "glass"
@@ -698,7 +723,7 @@ def case_rules(f: Features, transparent: np.ndarray) -> list:
     front = c[:, 1] <= 0.2
     legs = (rl[:, 2] <= 0.02) & (rh[:, 2] <= 0.3) & (f.footprint <= 0.05) & (f.rel_diagonal <= 0.25)
     panel = front & (re_[:, 1] <= 0.12) & (re_[:, 0] * re_[:, 2] >= 0.02) & (f.flat_up <= 0.4)
-    drawer = panel & (ext[:, 0] >= 1.4 * ext[:, 2]) & (re_[:, 2] <= 0.35)
+    drawer = panel & (ext[:, 0] >= 1.4 * ext[:, 2]) & (re_[:, 2] <= 0.35) & (re_[:, 2] >= 0.06) & (rl[:, 2] >= 0.04)
     door = panel & ~drawer
     board = (re_[:, 2] <= 0.06) & (f.flat_up >= 0.6) & (f.footprint >= 0.3)
     top = board & (rh[:, 2] >= 0.97)
@@ -750,7 +775,9 @@ def lamp_rules(f: Features, soft: np.ndarray, transparent: np.ndarray, hanging: 
 def curtain_rules(f: Features, soft: np.ndarray) -> list:
     """The rod (and its rings) across the top; the rest is curtain."""
     out = [None] * f.n
-    rod = (f.rel_lo[:, 2] >= 0.85) & ~soft & ((f.rel_extent[:, 0] >= 0.5) | (f.rel_diagonal <= 0.05))
+    # Up at the very top: a blind's upper slats are below its headrail, not part of it.
+    rod = ((f.rel_lo[:, 2] >= 0.85) & (f.rel_hi[:, 2] >= 0.98) & ~soft
+           & ((f.rel_extent[:, 0] >= 0.5) | (f.rel_diagonal <= 0.05)))
     for i in range(f.n):
         if rod[i]:
             out[i] = "rod"
@@ -766,7 +793,7 @@ def geometric_roles(category: str, f: Features, material_category: list, transpa
     hard = np.array([m in HARD for m in material_category], dtype=bool) | transparent
     family = FAMILY[category]
     if family == "seating":
-        return seating_rules(f, soft, category)
+        return seating_rules(f, soft, hard, category)
     if family == "table":
         return table_rules(f, transparent)
     if family == "bed":
@@ -794,9 +821,20 @@ GENERIC_ROLES = {"frame", "body", "base"}
 UPHOLSTERED = {"sofa", "armchair"}
 
 
+def plausible(role: str, f: Features, i: int) -> bool:
+    """A top is flat and high ('Cupboard-Top-Right-box' is an upper cabinet's box, not its top)."""
+    if role == "top":
+        return bool(f.flat_up[i] >= 0.5 and f.rel_hi[i, 2] >= 0.8)
+    return True
+
+
+def upholstered_cushion(category: str, role: str) -> bool:
+    return role == "cushion" and category in UPHOLSTERED
+
+
 def refinable(category: str, role: str) -> bool:
     """Whether a role read from a material's name gives way to a different rule."""
-    return role in POSITIONAL_ROLES or (role == "cushion" and category in UPHOLSTERED)
+    return role in POSITIONAL_ROLES or upholstered_cushion(category, role)
 
 
 GROUPING_AGREEMENT = 0.6  # share of a material's voting area one role needs to speak for the rest
@@ -829,13 +867,16 @@ def label_components(category: str, features: Features, comp_material: np.ndarra
         m = int(comp_material[i])
         override = overrides.get(str(i)) or overrides.get(f"material:{material_names[m]}")
         texture = Path(material_textures[m].replace("\\", "/")).stem if material_textures[m] else ""
-        own_name = role_from_names(category, comp_group[i])
+        own_names = [r for r in roles_in_names(category, comp_group[i]) if plausible(r, features, i)]
         material_name = role_from_names(category, material_names[m], texture)
         rule = rules[i]
         if override in vocabulary:
             labels[i], sources[i], votes[i] = override, "overrides", True
-        elif own_name and not (own_name in GENERIC_ROLES and rule):
-            labels[i], sources[i], votes[i] = own_name, "names", True
+        elif transparent[i] and rule in ("glass", "shade", "bulb"):
+            labels[i], sources[i] = rule, "rules"  # see-through is what it is, whatever the group is called
+        elif own_names and not (rule and rule != own_names[0] and (
+                rule in own_names or own_names[0] in GENERIC_ROLES or upholstered_cushion(category, own_names[0]))):
+            labels[i], sources[i], votes[i] = own_names[0], "names", True
         elif material_name and not (refinable(category, material_name) and rule and rule != material_name):
             labels[i], sources[i] = material_name, "names"
         elif rule:
@@ -851,18 +892,22 @@ def _label_by_grouping(labels: list, sources: list, votes: list, comp_material: 
                        area: np.ndarray) -> None:
     """Unlabelled components take the role most of their material's voting area has."""
     by_material = defaultdict(Counter)
+    largest = defaultdict(float)  # (material, role) -> area of its largest voter
     for i, role in enumerate(labels):
         if role is not None and votes[i]:
-            by_material[int(comp_material[i])][role] += float(area[i])
+            m = int(comp_material[i])
+            by_material[m][role] += float(area[i])
+            largest[m, role] = max(largest[m, role], float(area[i]))
     for i, role in enumerate(labels):
         if role is not None:
             continue
         ballot = by_material.get(int(comp_material[i]))
         if ballot:
             best, weight = ballot.most_common(1)[0]
-            # A piece much larger than all that named the role is something else (a
+            # A piece much larger than any that named the role is something else (a
             # cupboard's body sharing its white with the drawers' sides).
-            if weight >= GROUPING_AGREEMENT * sum(ballot.values()) and area[i] <= 2 * weight:
+            if (weight >= GROUPING_AGREEMENT * sum(ballot.values())
+                    and area[i] <= 1.5 * largest[int(comp_material[i]), best]):
                 labels[i], sources[i] = best, "grouping"
 
 
@@ -882,7 +927,10 @@ def own_group_names(comp_group: np.ndarray, groups: list, comp_area: np.ndarray)
     about the part, and its words ('wheel', 'piano' = Italian tabletop) mislead.
     """
     share = np.bincount(comp_group, weights=comp_area, minlength=len(groups)) / max(float(comp_area.sum()), 1e-12)
-    return ["" if share[g] >= MODEL_LEVEL_GROUP else groups[g] for g in comp_group]
+    members = np.bincount(comp_group, minlength=len(groups))
+    # A lamp's one big shade may hold most of the surface: a model-level group also holds most of the pieces.
+    whole = (share >= MODEL_LEVEL_GROUP) & (members >= max(2, len(comp_group) / 2))
+    return ["" if whole[g] else groups[g] for g in comp_group]
 
 
 class SkipModel(Exception):
@@ -945,8 +993,8 @@ def build_model(sh3d: Path, entry: Entry, category: str, overrides: dict) -> tup
     features = component_features(vertices, triangles, tri_component, n_components)
     folder = model_path(sh3d, entry).parent
     mats = [material_record(m, folder, sh3d) for m in mesh.materials]
-    # Designers give glass an opacity of 0.5 or so; 'glass' in a name says it too.
-    transparent = np.array([m["opacity"] <= 0.6 or m["material_category"] == "glass" for m in mats], dtype=bool)
+    # Designers give glass an opacity of 0.5 or so (a smoked top 0.65); 'glass' in a name says it too.
+    transparent = np.array([m["opacity"] < 0.75 or m["material_category"] == "glass" for m in mats], dtype=bool)
     labels, sources = label_components(
         category, features, comp_material, comp_group,
         [m.name for m in mesh.materials], [m.texture for m in mesh.materials],
