@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 SH3D := .cache/sh3d
 BLENDER_EXT := $(VENV)/lib/python3.11/site-packages/bpy/5.0/scripts/addons_core/bl_pkg/cli/blender_ext.py
 
-.PHONY: setup test demo bench textures sh3d zip clean
+.PHONY: setup test demo bench textures sh3d database zip clean
 
 setup: $(STAMP)
 
@@ -32,6 +32,11 @@ sh3d:
 
 textures: setup sh3d
 	$(PY) tools/build_textures.py --sh3d $(SH3D) --out database/textures --report reports/textures.json
+
+# Rebuilds the image-model database (full build in .cache/fcol-database, the
+# shipped one in database/) and writes reports/database.json.
+database: setup sh3d
+	$(PY) tools/build_database.py --sh3d $(SH3D)
 
 zip: setup
 	mkdir -p dist

@@ -837,6 +837,12 @@ def refinable(category: str, role: str) -> bool:
     return role in POSITIONAL_ROLES or upholstered_cushion(category, role)
 
 
+# Roles that a material carries to its other components: what a thing is made
+# as (a cushion, a door, a handle). Where a thing is (a headboard, legs, the
+# back) does not spread by material: a crib's 'Back' shares its white with
+# every slat.
+GROUPABLE = {"cushion", "pillow", "mattress", "bedclothes", "glass", "shade", "bulb", "curtain", "rod", "rug",
+             "border", "handle", "door", "drawer", "shelf"}
 GROUPING_AGREEMENT = 0.6  # share of a material's voting area one role needs to speak for the rest
 
 
@@ -852,8 +858,9 @@ def label_components(category: str, features: Features, comp_material: np.ndarra
                  texture file, unless that says a position the geometry disputes
       rules      geometry and material per category (`geometric_roles`)
       grouping   unlabelled components of a material take the role its other
-                 components were given by their own names or an override; never
-                 a rule's role: a leg's wood is not all legs
+                 components were given by their own names or an override, when
+                 that role says what a thing is (GROUPABLE: cushion, door ...),
+                 not where it is; never a rule's role: a leg's wood is not all legs
       default    the bulk role of the category (DEFAULT_ROLE)
     """
     overrides = overrides or {}
@@ -871,12 +878,12 @@ def label_components(category: str, features: Features, comp_material: np.ndarra
         material_name = role_from_names(category, material_names[m], texture)
         rule = rules[i]
         if override in vocabulary:
-            labels[i], sources[i], votes[i] = override, "overrides", True
+            labels[i], sources[i], votes[i] = override, "overrides", override in GROUPABLE
         elif transparent[i] and rule in ("glass", "shade", "bulb"):
             labels[i], sources[i] = rule, "rules"  # see-through is what it is, whatever the group is called
         elif own_names and not (rule and rule != own_names[0] and (
                 rule in own_names or own_names[0] in GENERIC_ROLES or upholstered_cushion(category, own_names[0]))):
-            labels[i], sources[i], votes[i] = own_names[0], "names", True
+            labels[i], sources[i], votes[i] = own_names[0], "names", own_names[0] in GROUPABLE
         elif material_name and not (refinable(category, material_name) and rule and rule != material_name):
             labels[i], sources[i] = material_name, "names"
         elif rule:
