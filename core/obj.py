@@ -1,6 +1,6 @@
 """A small Wavefront OBJ + MTL reader: triangles, groups and materials as numpy arrays.
 
-Enough for the Sweet Home 3D furniture libraries: `v`, `vt` (counted only),
+Enough for the Sweet Home 3D furniture libraries: `v`, `vt` (u, v),
 `f` with any polygon size (triangulated as a fan), negative (relative)
 indices, `g`/`o` group names, `usemtl`, `mtllib`; MTL `newmtl`, `Kd`,
 `d`/`Tr` and `map_Kd`. Normals, lines, points and smoothing groups are
@@ -41,6 +41,10 @@ class ObjMesh:
     materials: list  # Material per index, in order of first use by a face
     mtllibs: list = field(default_factory=list)  # mtllib file names as written
     n_texcoords: int = 0
+    # Texture coordinates: (T, 2) u, v as in the file, and per triangle corner
+    # an index into them, -1 where the corner names none (or a bad one).
+    texcoords: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.float64))
+    tri_texcoords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
 
     @property
     def material_names(self) -> list:
@@ -148,11 +152,12 @@ def parse_obj(text: str, materials: dict | None = None) -> ObjMesh:
     """Parse OBJ text; `materials` (name -> Material) are what the MTL files define."""
     materials = materials or {}
     vertex_lines: list = []
-    n_texcoords = 0
-    # Per polygon: its index text, the vertex count when it was read (for
-    # negative indices), its group and material; triangulated in one go below.
+    texcoord_lines: list = []
+    # Per polygon: its index text, the vertex and texcoord counts when it was
+    # read (for negative indices), its group and material; triangulated in one go below.
     face_texts: list = []
     face_n_vertices: list = []
+    face_n_texcoords: list = []
     face_group: list = []
     face_material: list = []
     groups, used_materials = _Indexer(), _Indexer()
@@ -166,10 +171,11 @@ def parse_obj(text: str, materials: dict | None = None) -> ObjMesh:
         elif key == "f":
             face_texts.append(rest)
             face_n_vertices.append(len(vertex_lines))
+            face_n_texcoords.append(len(texcoord_lines))
             face_group.append(groups(group_name))
             face_material.append(used_materials(material_name))
         elif key == "vt":
-            n_texcoords += 1
+            texcoord_lines.append(rest)
         elif key in ("g", "o"):
             group_name = rest.strip() or DEFAULT_GROUP
         elif key == "usemtl":
@@ -178,7 +184,9 @@ def parse_obj(text: str, materials: dict | None = None) -> ObjMesh:
             mtllibs.append(rest.strip())
 
     vertices = _parse_vertices(vertex_lines)
-    triangles, face_of_triangle = _triangulate(face_texts, np.asarray(face_n_vertices, dtype=np.int64))
+    triangles, face_of_triangle, tri_texcoords = _triangulate(
+        face_texts, np.asarray(face_n_vertices, dtype=np.int64), np.asarray(face_n_texcoords, dtype=np.int64)
+    )
     return ObjMesh(
         vertices=vertices,
         triangles=triangles,
@@ -187,38 +195,53 @@ def parse_obj(text: str, materials: dict | None = None) -> ObjMesh:
         groups=groups.names,
         materials=[materials.get(name) or Material(name, found=False) for name in used_materials.names],
         mtllibs=mtllibs,
-        n_texcoords=n_texcoords,
+        n_texcoords=len(texcoord_lines),
+        texcoords=_parse_vertices(texcoord_lines, columns=2),
+        tri_texcoords=tri_texcoords,
     )
 
 
+def _int_tokens(tokens: list) -> np.ndarray:
+    """Index tokens as integers; an empty or malformed one becomes 0 (never a valid OBJ index)."""
+    try:
+        return np.asarray(tokens, dtype=np.int64) if tokens else np.zeros(0, dtype=np.int64)
+    except ValueError:
+        return np.asarray([int(t) if t.lstrip("-").isdigit() else 0 for t in tokens], dtype=np.int64)
+
+
 def _corner_indices(face_texts: list) -> tuple:
-    """Flat vertex indices as written (1-based or negative) and the corner count per face."""
-    tokens, counts = [], []
+    """Flat vertex and texcoord indices as written (1-based or negative, 0 = none), corner count per face."""
+    vertex_tokens, texcoord_tokens, counts = [], [], []
     for text in face_texts:
         corners = text.split()
         counts.append(len(corners))
-        tokens.extend(c.split("/", 1)[0] for c in corners)
-    try:
-        flat = np.asarray(tokens, dtype=np.int64) if tokens else np.zeros(0, dtype=np.int64)
-    except ValueError:
-        # A corner without a vertex index ('/2/3' or garbage) spoils its face only.
-        flat = np.asarray([int(t) if t.lstrip("-").isdigit() else 0 for t in tokens], dtype=np.int64)
-    return flat, np.asarray(counts, dtype=np.int64)
+        for corner in corners:
+            fields = corner.split("/", 2)
+            vertex_tokens.append(fields[0])
+            texcoord_tokens.append(fields[1] if len(fields) > 1 and fields[1] else "0")
+    # A corner without a vertex index ('/2/3' or garbage) spoils its face only.
+    return _int_tokens(vertex_tokens), _int_tokens(texcoord_tokens), np.asarray(counts, dtype=np.int64)
 
 
-def _triangulate(face_texts: list, face_n_vertices: np.ndarray) -> tuple:
-    """Fan triangles (F, 3) of the polygons and the polygon of each triangle.
+def _absolute(flat: np.ndarray, limit: np.ndarray) -> tuple:
+    """0-based indices of 1-based or negative (relative to `limit`) ones, and which are out of range."""
+    absolute = np.where(flat > 0, flat - 1, limit + flat)  # 0 stays invalid: limit + 0 is out of range
+    return absolute, (absolute < 0) | (absolute >= limit)
+
+
+def _triangulate(face_texts: list, face_n_vertices: np.ndarray, face_n_texcoords: np.ndarray | None = None) -> tuple:
+    """Fan triangles (F, 3) of the polygons, the polygon of each triangle, and corner texcoords (F, 3).
 
     A polygon with fewer than three corners or with an index outside the
-    vertices read so far is dropped, as OBJ viewers do.
+    vertices read so far is dropped, as OBJ viewers do. A missing or bad
+    texcoord index only marks its corner -1.
     """
-    flat, counts = _corner_indices(face_texts)
+    flat, flat_uv, counts = _corner_indices(face_texts)
     n_faces = len(counts)
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) if n_faces else counts
     face_of_corner = np.repeat(np.arange(n_faces), counts)
     limit = face_n_vertices[face_of_corner] if n_faces else flat
-    absolute = np.where(flat > 0, flat - 1, limit + flat)  # 0 stays invalid: limit + 0 is out of range
-    bad_corner = (absolute < 0) | (absolute >= limit)
+    absolute, bad_corner = _absolute(flat, limit)
     bad_face = np.zeros(n_faces, dtype=bool)
     np.logical_or.at(bad_face, face_of_corner, bad_corner)
     keep = ~bad_face & (counts >= 3)
@@ -228,22 +251,27 @@ def _triangulate(face_texts: list, face_n_vertices: np.ndarray) -> tuple:
     first_triangle = np.cumsum(n_triangles) - n_triangles
     j = np.arange(len(face_of_triangle)) - first_triangle[face_of_triangle]
     base = starts[face_of_triangle]
-    triangles = np.stack([absolute[base], absolute[base + j + 1], absolute[base + j + 2]], axis=1)
-    return triangles.reshape(-1, 3).astype(np.int64), face_of_triangle
+    corners = np.stack([base, base + j + 1, base + j + 2], axis=1).reshape(-1, 3)
+    triangles = absolute[corners]
+    if face_n_texcoords is None:
+        face_n_texcoords = np.zeros(n_faces, dtype=np.int64)
+    uv_absolute, bad_uv = _absolute(flat_uv, face_n_texcoords[face_of_corner] if n_faces else flat_uv)
+    tri_texcoords = np.where(bad_uv, -1, uv_absolute)[corners]
+    return triangles.astype(np.int64), face_of_triangle, tri_texcoords.astype(np.int64)
 
 
-def _parse_vertices(lines: list) -> np.ndarray:
-    """(V, 3) positions; the optional w or vertex colours after x y z are dropped."""
+def _parse_vertices(lines: list, columns: int = 3) -> np.ndarray:
+    """(V, 3) positions (or (T, 2) texcoords); what follows the first `columns` numbers is dropped."""
     if not lines:
-        return np.zeros((0, 3), dtype=np.float64)
+        return np.zeros((0, columns), dtype=np.float64)
     try:
-        rows = [line.split()[:3] for line in lines]
-        return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
+        rows = [line.split()[:columns] for line in lines]
+        return np.asarray(rows, dtype=np.float64).reshape(-1, columns)
     except ValueError:
-        # A malformed line: parse one by one, a bad coordinate becomes 0.
-        out = np.zeros((len(lines), 3), dtype=np.float64)
+        # A malformed or short line: parse one by one, a bad or missing coordinate becomes 0.
+        out = np.zeros((len(lines), columns), dtype=np.float64)
         for i, line in enumerate(lines):
-            for j, token in enumerate(line.split()[:3]):
+            for j, token in enumerate(line.split()[:columns]):
                 try:
                     out[i, j] = float(token)
                 except ValueError:

@@ -37,15 +37,20 @@ WORK_SIDE = 320
 # --- GrabCut ---------------------------------------------------------------------
 # The crops are cut around their object, often tightly, so the crop's border
 # is room in some places and object in others. GrabCut is seeded accordingly:
-# a strip along the border is "probably room" (seeding GrabCut's room colours
-# from it, but free to turn into object), the rest "probably object", and only
-# a one-pixel frame is certainly room. That alone lets GrabCut call everything
-# room when the strip holds the object's colours too (a bookcase filling its
-# crop), so a core in the middle of the crop is certainly object: the crop is
-# centred on it. When the mask from a small core is implausible, a larger core
-# is tried (a sofa or bookcase filling the crop needs it; a chair seen through
-# its back would lose room pixels to the object with it every time).
-GRABCUT_STRIP = 0.06      # share of the crop's width/height along each side
+# a core in the middle is certainly object (the crop is centred on it), and a
+# strip along the border is "probably room" except where its colour is one the
+# core has too; the rest is "probably object". Seeding the room's colours from
+# the whole strip, as a plain rectangle does, hands GrabCut the object's colours
+# as room wherever the object touches the crop's edge, and it then calls most
+# of the object room. Checked against the COCO polygons (the furniture boxes
+# padded by 5%): IoU 0.56 with these seeds, 0.38 with the strip all room and
+# 0.12 with a plain rectangle (tools/database/photo_objects.py --eval-grabcut).
+# When the mask from the small core is implausible, a larger core is tried (a
+# sofa or bookcase filling its crop needs it; a chair seen through its back
+# would lose room pixels to the object with it every time).
+GRABCUT_STRIP = 0.06        # share of the crop's width/height along each side
+GRABCUT_SAME_DE = 5.0       # a strip pixel this close (ΔE) to a core colour is not seeded as room
+FRAME_ALWAYS = False
 GRABCUT_CORES = (0.2, 0.4)  # the core's width and height as a share of the crop's, tried in order
 GRABCUT_ITERATIONS = 5
 # GrabCut runs at most this size on the long side and its mask is scaled up:
@@ -201,18 +206,41 @@ def check_uniform(image: np.ndarray) -> None:
         )
 
 
-def grabcut_mask(image: np.ndarray, core: float = GRABCUT_CORES[0], seed: int = 0) -> np.ndarray:
-    """The foreground of a crop around one object, by GrabCut seeded as described at GRABCUT_STRIP."""
-    cv2 = _require_cv2()
+def grabcut_seeds(image: np.ndarray, core: float) -> np.ndarray:
+    """GrabCut's seed labels for a crop around one object (see GRABCUT_STRIP)."""
+    from scipy.spatial import cKDTree
+
+    import cv2
+
     h, w = image.shape[:2]
     sy, sx = max(2, int(round(h * GRABCUT_STRIP))), max(2, int(round(w * GRABCUT_STRIP)))
-    if w < 3 * sx or h < 3 * sy or min(h, w) < 12:
-        raise PhotoObjectError("too_small", f"the crop is too small ({w}x{h} px) to find an object in")
-    seeds = np.full((h, w), cv2.GC_PR_FGD, np.uint8)
-    seeds[:sy], seeds[-sy:], seeds[:, :sx], seeds[:, -sx:] = (cv2.GC_PR_BGD,) * 4
-    seeds[0], seeds[-1], seeds[:, 0], seeds[:, -1] = (cv2.GC_BGD,) * 4
+    strip = np.zeros((h, w), dtype=bool)
+    strip[:sy], strip[-sy:], strip[:, :sx], strip[:, -sx:] = True, True, True, True
+    centre = np.zeros((h, w), dtype=bool)
     ry, rx = max(1, int(h * core / 2)), max(1, int(w * core / 2))
-    seeds[h // 2 - ry:h // 2 + ry, w // 2 - rx:w // 2 + rx] = cv2.GC_FGD
+    centre[h // 2 - ry:h // 2 + ry, w // 2 - rx:w // 2 + rx] = True
+    lab = srgb_to_lab(image)
+    distance, _ = cKDTree(lab[centre]).query(lab[strip])
+    room = np.zeros((h, w), dtype=bool)
+    room[strip] = distance > GRABCUT_SAME_DE
+    frame = np.zeros((h, w), dtype=bool)
+    frame[0], frame[-1], frame[:, 0], frame[:, -1] = True, True, True, True
+    seeds = np.full((h, w), cv2.GC_PR_FGD, np.uint8)
+    seeds[room] = cv2.GC_PR_BGD
+    # GrabCut needs some certain room to model it from: the frame where it looks like room,
+    # or the whole frame when nothing does (an object filling its crop)
+    seeds[frame & room if (frame & room).any() and not FRAME_ALWAYS else frame] = cv2.GC_BGD
+    seeds[centre] = cv2.GC_FGD
+    return seeds
+
+
+def grabcut_mask(image: np.ndarray, core: float = GRABCUT_CORES[0], seed: int = 0) -> np.ndarray:
+    """The foreground of a crop around one object, by GrabCut from `grabcut_seeds`."""
+    cv2 = _require_cv2()
+    h, w = image.shape[:2]
+    if min(h, w) < 12:
+        raise PhotoObjectError("too_small", f"the crop is too small ({w}x{h} px) to find an object in")
+    seeds = grabcut_seeds(image, core)
     img8 = np.ascontiguousarray(np.round(image * 255).astype(np.uint8))
     bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
     cv2.setRNGSeed(seed)  # GrabCut seeds its colour models with k-means on OpenCV's RNG

@@ -3,6 +3,10 @@
     .venv/bin/python tools/database/model_library.py [--sh3d .cache/sh3d]
         [--out .cache/fcol-database/models] [--quick] [--contact-sheets] [--jobs N]
 
+--quick builds three models (a chair, a table, a bed) into models-quick/;
+--contact-sheets also writes .cache/fcol-database/contact_sheets/<category>.png
+(about two minutes with the bpy module; the build itself needs no Blender).
+
 Steps, each a small function below:
   1. Catalogs: every PluginFurnitureCatalog.properties under <sh3d>/catalogs and
      the application's DefaultFurnitureCatalog.properties (its models are
@@ -289,7 +293,7 @@ CATEGORY_RULES = (
     # Things whose names hold a furniture word but are something else.
     (r"pool table|football table|table tennis|table fan|workbench|abdominal bench|chopping board|tablet"
      r"|wheelchair|deck chair|beach chair|pool lounge|air mattress|sleeping bag|opened convertible"
-     r"|chest freezer|hanger|clothes rack|clothes horse|living room$", None),
+     r"|chest freezer|hanger|clothes rack|clothes horse|living room$|\bbath\b", None),
     # Lights that are fittings, not lamps with a base/stem/shade (streets, tubes, spots, candles).
     (r"street|lamppost|park light|porch light|flashlight|fluorescent|light source|track light|spotlight"
      r"|candle|stone lantern|outdoor lamp|camping lamp|lamp artwork", None),
@@ -298,13 +302,15 @@ CATEGORY_RULES = (
     (r"\brugs?\b|carpet|doormat|bath ?mat|tatami", "rug"),  # a tatami mat lies on the floor with a border
     (r"sofa|couch|settee|loveseat", "sofa"),
     (r"armchair|arm chair|relax chair|ottoman|recliner", "armchair"),
-    (r"chair|stool|\bseat\b|piano bench", "chair"),  # stools, bar chairs, high chairs, class seats, piano stool
+    # Stools, bar and high chairs, class seats, a piano stool; benches ('bank' in Scopia's
+    # English) are seats for several without upholstery: seat, back, legs, frame.
+    (r"chair|stool|\bseat\b|\bbench\b|\bbank$", "chair"),
     (r"bedside|nightstand|night table", "nightstand"),
     (r"\bbeds?\b|crib|cradle|^futon$", "bed"),  # bunk, child, baby, loft, captain's, mezzanine, day beds
     (r"wardrobe|closet|armoire", "wardrobe"),
     (r"\btv\b (stand|unit|cabinet)|television cabinet|media (unit|cabinet)", "tv_stand"),
     # Kitchen and bathroom cabinets, dressers, chests, islands, vanities.
-    (r"cabinet|cupboard|dresser|^chest$|drawers|vanity|island|sideboard|commode|dressing table|changing table"
+    (r"cabinet|cupboard|dresser|^chest$|drawers|vanity|^island|sideboard|commode|dressing table|changing table"
      r"|^sink$|locker|^trunc?k$", "cabinet"),
     (r"bookcase|bookshelf|shel(f|ves|ving)", "bookcase"),
     (r"desk|technical table|office table", "desk"),
@@ -464,33 +470,41 @@ def majority(values: np.ndarray, groups: np.ndarray, weights: np.ndarray, n_grou
 # Words of component (group) and material names, per role, in the designers'
 # languages (en, es, ca, fr, it, de, pt, nl). A keyword is a word prefix; one
 # ending in "=" must be the whole word ('leg=' is not 'legno', Italian wood).
+# Left out on purpose: 'la' (Dutch drawer, and every Romance 'the'), 'ante'
+# (Italian doors, Spanish suede), 'sobre' (Spanish top, and 'on').
 ROLE_KEYWORDS = {
-    "pillow": ("pillow", "kussensloop", "hoofdkussen", "almohad", "oreiller", "travesseiro", "kopfkissen", "guancial", "coixi"),
-    "cushion": ("cushion", "kussen", "cojin", "coussin", "cuscin", "kissen", "polster", "almofada", "pad=", "padding",
-                "upholster", "tapizado", "coixin"),
-    "mattress": ("mattress", "matrass", "matress", "matras", "matelas", "colchon", "materass", "matratze", "colchao", "matalas"),
-    "bedclothes": ("sheet", "laken", "deken", "dekbed", "sabana", "drap", "lenzuol", "blanket", "manta", "duvet", "quilt", "edredon", "couette",
+    "pillow": ("pillow", "almohad", "oreiller", "travesseiro", "kopfkissen", "guancial", "coixi", "kussensloop",
+               "hoofdkussen"),
+    "cushion": ("cushion", "cojin", "coussin", "cuscin", "kissen", "polster", "almofada", "pad=", "padding",
+                "upholster", "tapizado", "coixin", "kussen"),
+    "mattress": ("mattress", "matress", "matras", "matrass", "matelas", "colchon", "materass", "matratze", "colchao",
+                 "matalas"),
+    "bedclothes": ("sheet", "sabana", "drap", "lenzuol", "blanket", "manta", "duvet", "quilt", "edredon", "couette",
                    "colcha", "bedspread", "coperta", "bettdecke", "cobertor", "cobija", "plaid", "throw=", "bedding",
-                   "bedcover", "coverlet", "llencol", "nordic", "cubrecama"),
+                   "bedcover", "coverlet", "llencol", "nordic", "cubrecama", "laken", "deken", "dekbed"),
     "headboard": ("headboard", "cabecero", "cabecera", "cabezal", "tete=", "testiera", "kopfteil", "head=", "capcal"),
-    "seat": ("seat", "zitting", "asiento", "siege", "assise", "sedile", "seduta", "sitz", "assento", "seient"),
-    "back": ("back", "leuning", "rugleuning", "respaldo", "dossier", "schienale", "lehne", "rucken", "encosto", "espaldar", "respatller"),
-    "arms": ("arm=", "armleuning", "arms=", "armrest", "brazo", "reposabrazo", "accoudoir", "bracciol", "armlehne", "braco"),
-    "legs": ("leg=", "poot", "poten", "achterpot", "voorpot", "legs=", "pata", "pied", "gamba", "gambe", "piede", "bein", "fuss", "feet", "foot", "pe=",
-             "perna", "pie=", "patte", "pota", "caster", "wheel", "rueda", "roulette", "ruota"),
+    "seat": ("seat", "asiento", "siege", "assise", "sedile", "seduta", "sitz", "assento", "seient", "zitting"),
+    "back": ("back", "respaldo", "dossier", "schienale", "lehne", "rucken", "encosto", "espaldar", "respatller",
+             "leuning", "rugleuning"),
+    "arms": ("arm=", "arms=", "armrest", "brazo", "reposabrazo", "accoudoir", "bracciol", "armlehne", "braco",
+             "armleuning"),
+    "legs": ("leg=", "legs=", "pata", "pied", "gamba", "gambe", "piede", "bein", "fuss", "feet", "foot", "pe=",
+             "perna", "pie=", "patte", "pota", "poot", "poten", "achterpot", "voorpot", "caster", "wheel", "rueda",
+             "roulette", "ruota"),
     "frame": ("frame", "struct", "estruct", "struttur", "chassis", "gestell", "rahmen", "marco=", "telaio",
               "armazon", "cadre=", "bastidor", "montant", "estructura"),
-    "top": ("top=", "tabletop", "tablecloth", "nappe", "mantel", "tovaglia", "tischdecke", "tablero", "plateau", "piano=", "encimera", "worktop", "countertop", "tapa=",
-            "desktop", "sobre=", "plan=", "taulell"),
+    # A tablecloth is what the top shows.
+    "top": ("top=", "tabletop", "tablero", "plateau", "piano=", "encimera", "worktop", "countertop", "tapa=",
+            "desktop", "plan=", "taulell", "tablecloth", "nappe", "mantel", "tovaglia", "tischdecke"),
     "base": ("base", "pedestal", "socle", "zocalo", "sockel", "stand=", "soporte", "piedistallo", "basamento"),
-    "door": ("door", "deur", "puerta", "porte", "anta=", "ante=", "tur=", "porta=", "hoja=", "portes"),
-    "drawer": ("drawer", "lade", "la=", "cajon", "tiroir", "cassett", "schublad", "gaveta", "calaix"),
-    "handle": ("handle", "handvat", "tirador", "poignee", "manigl", "griff", "knob", "pomo", "puxador", "pull=", "manija",
-               "asa=", "pom="),
+    "door": ("door", "puerta", "porte", "anta=", "tur=", "porta=", "hoja=", "portes", "deur"),
+    "drawer": ("drawer", "cajon", "tiroir", "cassett", "schublad", "gaveta", "calaix", "lade"),
+    "handle": ("handle", "tirador", "poignee", "manigl", "griff", "knob", "pomo", "puxador", "pull=", "manija",
+               "asa=", "pom=", "handvat"),
     "shelf": ("shelf", "shelv", "estante", "balda", "repisa", "etagere", "tablette", "mensol", "ripian",
               "prateleira", "prestatge"),
-    "glass": ("glass", "pane=", "panes=", "vitre", "vitrage", "luna=", "vidrio", "cristal", "verre", "vetro", "glas=", "mirror", "espejo", "miroir", "specchio",
-              "spiegel", "vidre"),
+    "glass": ("glass", "pane=", "panes=", "vitre", "vitrage", "luna=", "vidrio", "cristal", "verre", "vetro", "glas=",
+              "mirror", "espejo", "miroir", "specchio", "spiegel", "vidre"),
     "shade": ("shade", "lampshade", "pantalla", "abat", "paralum", "schirm", "tulipa", "globe", "diffuser",
               "difusor", "abajur", "cupula"),
     # Not 'light' or 'luz': designers call the whole lamp or its ceiling fitting so.
@@ -596,6 +610,11 @@ def is_leg(f: Features, max_top: float) -> np.ndarray:
     return (rel_lo[:, 2] <= 0.05) & (rel_hi[:, 2] <= max_top) & (f.rel_extent[:, 2] >= 0.12) & thin & narrow & upright
 
 
+def slender(f: Features) -> np.ndarray:
+    """Splayed or turned legs: a small footprint, and not a solid box (a desk's drawer pedestal is the base)."""
+    return (f.footprint <= 0.06) & (f.fill < 0.6)
+
+
 def seat_slabs(f: Features, category: str) -> tuple:
     """(mask of seat components, relative height of the seat's top).
 
@@ -619,9 +638,15 @@ def seating_rules(f: Features, soft: np.ndarray, hard: np.ndarray, category: str
     out = [None] * f.n
     c, rl, rh, re_ = f.rel_center, f.rel_lo, f.rel_hi, f.rel_extent
     seat, seat_top = seat_slabs(f, category)
+    cushion_on_seat = np.zeros(f.n, dtype=bool)
+    if category != "sofa" and seat.any():
+        # A chair's loose cushion lies on its (larger) seat: it is the cushion, the board the seat.
+        main = np.flatnonzero(seat)[np.argmax(f.footprint[seat])]
+        cushion_on_seat = seat & soft & (f.footprint < f.footprint[main]) & (rl[:, 2] >= rh[main, 2] - 0.02)
+        seat &= ~cushion_on_seat
     below_seat = (rl[:, 2] <= 0.05) & (rh[:, 2] <= seat_top + 0.05)
-    # Legs: thin uprights, or a sparse tubular piece (a sled, a cross base) under the seat.
-    legs = below_seat & (is_leg(f, max_top=1.0) | (f.fill < 0.25)) & ~soft
+    # Legs: thin uprights, splayed or turned ones, or a sparse tubular piece (a sled, a cross base) under the seat.
+    legs = below_seat & (is_leg(f, max_top=1.0) | slender(f) | (f.fill < 0.25)) & ~soft
     # The back rises behind the seat to the top; its cushions start a little below the seat's top.
     back = (c[:, 1] >= 0.55) & (rl[:, 2] >= seat_top - 0.15) & (rh[:, 2] >= 0.8) & (re_[:, 2] >= 0.2)
     side = ((c[:, 0] <= 0.25) | (c[:, 0] >= 0.75)) & (re_[:, 0] <= 0.3) & (re_[:, 1] >= 0.4)
@@ -638,6 +663,8 @@ def seating_rules(f: Features, soft: np.ndarray, hard: np.ndarray, category: str
             out[i] = "legs"
         elif seat[i]:
             out[i] = "seat"
+        elif cushion_on_seat[i]:
+            out[i] = "cushion"
         elif loose[i]:
             out[i] = "pillow" if category == "sofa" else "cushion"
         elif back[i]:
@@ -666,7 +693,7 @@ def table_rules(f: Features, transparent: np.ndarray) -> list:
         top = slab & (np.abs(rh[:, 2] - top_level) <= 0.05) & (f.footprint >= 0.03)
         top[main] = True
     under = (rl[:, 2] <= 0.05) & (rh[:, 2] <= top_level + 0.02)
-    legs = under & (is_leg(f, max_top=1.0) | (f.fill < 0.25)) & ~top
+    legs = under & (is_leg(f, max_top=1.0) | slender(f) | (f.fill < 0.25)) & ~top
     for i in range(f.n):
         if transparent[i]:
             out[i] = "glass"
@@ -854,8 +881,11 @@ def label_components(category: str, features: Features, comp_material: np.ndarra
 
     Sources, strongest first:
       overrides  the reviewed file, by component index or "material:<name>"
-      names      the component's own (group) name; else its material's name and
-                 texture file, unless that says a position the geometry disputes
+      (glass)    a see-through component is glass (a lamp's: shade or bulb), whatever its group is called
+      names      the component's own (group) name, unless it is generic (frame/body/base),
+                 a sofa's 'cushion' or names several parts and a rule picks one of them;
+                 else its material's name and texture file, unless that says a
+                 position (POSITIONAL_ROLES) the geometry disputes
       rules      geometry and material per category (`geometric_roles`)
       grouping   unlabelled components of a material take the role its other
                  components were given by their own names or an override, when
@@ -1049,6 +1079,7 @@ def write_json(path: Path, value) -> None:
 
 
 def write_npz(path: Path, arrays: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     with open(tmp, "wb") as handle:  # a file object: savez would add '.npz' to a name
         np.savez_compressed(handle, **arrays)
@@ -1273,17 +1304,18 @@ def load_overrides(path: Path = OVERRIDES_PATH) -> dict:
 
 
 def summarise(records: list, skips: list, unmapped: list) -> dict:
+    """Counts per category and split, and the label sources' shares: of components, and of area
+    (each model's surface counted as one, so a huge model does not outweigh the rest)."""
     by_category = {c: {"train": 0, "test": 0} for c in roles.FURNITURE}
     sources_count, sources_area = Counter(), Counter()
-    total_area = 0.0
     for r in records:
         by_category[r["category"]][r["split"]] += 1
         model_area = sum(c["area"] for c in r["components"]) or 1.0
         for c in r["components"]:
             sources_count[c["source"]] += 1
-            sources_area[c["source"]] += c["area"] / model_area  # each model weighs one
-        total_area += 1
+            sources_area[c["source"]] += c["area"] / model_area
     n_components = sum(sources_count.values()) or 1
+    n_models = len(records) or 1
     return {
         "models": len(records),
         "train": sum(r["split"] == "train" for r in records),
@@ -1294,7 +1326,7 @@ def summarise(records: list, skips: list, unmapped: list) -> dict:
         "components": sum(r["n_components"] for r in records),
         "triangles": sum(r["n_triangles"] for r in records),
         "label_sources_components": {s: round(n / n_components, 4) for s, n in sources_count.most_common()},
-        "label_sources_area": {s: round(a / (total_area or 1), 4) for s, a in sources_area.most_common()},
+        "label_sources_area": {s: round(a / n_models, 4) for s, a in sources_area.most_common()},
         "skipped": dict(Counter(s["reason"] for s in skips).most_common()),
         "unmapped_entries": len(unmapped),
     }
@@ -1347,7 +1379,9 @@ def plan(sh3d: Path, log) -> tuple:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sh3d", type=Path, default=ROOT / ".cache" / "sh3d")
-    parser.add_argument("--out", type=Path, default=ROOT / ".cache" / "fcol-database" / "models")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="default .cache/fcol-database/models (models-quick with --quick, so a quick "
+                             "build never replaces the full index)")
     parser.add_argument("--quick", action="store_true", help=f"build only {', '.join(QUICK_IDS)}")
     parser.add_argument("--contact-sheets", action="store_true", help="render the review sheets")
     parser.add_argument("--sheets-dir", type=Path, default=None,
@@ -1356,7 +1390,8 @@ def main(argv=None) -> int:
     parser.add_argument("--overrides", type=Path, default=OVERRIDES_PATH)
     args = parser.parse_args(argv)
     t0 = time.time()
-    out, sh3d = args.out, args.sh3d
+    sh3d = args.sh3d
+    out = args.out or ROOT / ".cache" / "fcol-database" / ("models-quick" if args.quick else "models")
     out.mkdir(parents=True, exist_ok=True)
     log_file = open(out / "build.log", "a", encoding="utf-8")
 
@@ -1373,6 +1408,10 @@ def main(argv=None) -> int:
     if args.quick:
         todo = [t for t in todo if t[0].id in QUICK_IDS]
     log(f"{len(todo)} models to build, {len(unmapped)} catalog entries skipped by the category rules")
+    mapped = Counter(category for _, category in todo)
+    log("mapped: " + ", ".join(f"{c} {n}" for c, n in sorted(mapped.items())))
+    why = Counter(row["reason"].split(" (")[0] for row in unmapped)
+    log("not mapped: " + ", ".join(f"{r} {n}" for r, n in why.most_common()))
     jobs = [(sh3d, out, entry, category, overrides.get(entry.id, {})) for entry, category in todo]
     records, skips, rebuilt = [], [], 0
     executor = ProcessPoolExecutor(args.jobs) if args.jobs > 1 else None

@@ -1,0 +1,39 @@
+"""The quick database build runs end to end on real models and photos and loads."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from furniture_colorizer.core.database import Database
+
+ROOT = Path(__file__).resolve().parents[1]
+SH3D = ROOT / ".cache" / "sh3d"
+
+
+@pytest.fixture(scope="module")
+def sh3d():
+    if not (SH3D / ".complete").is_file():
+        if shutil.which("apt-get") is None or shutil.which("dpkg") is None:
+            pytest.skip("the Sweet Home 3D models come from Debian packages; apt-get is not available")
+        subprocess.run([str(ROOT / "tools" / "fetch_sweethome3d.sh"), str(SH3D)], check=True, timeout=900)
+    return SH3D
+
+
+def test_quick_build(tmp_path, sh3d):
+    out, cache = tmp_path / "database", tmp_path / "cache"
+    command = [sys.executable, str(ROOT / "tools" / "build_database.py"), "--quick", "--sh3d", str(sh3d),
+               "--out", str(out), "--cache", str(cache)]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=1800, cwd=ROOT)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    database = Database.load(out)
+    assert len(database.models) == 3
+    sources = {o.source for o in database.image_objects.values()}
+    assert sources == {"render", "photo"}
+    assert "shipped database:" in result.stdout
+    # A rerun finds everything cached and gives the same database.
+    again = subprocess.run(command, capture_output=True, text=True, timeout=1800, cwd=ROOT)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert Database.load(out).image_objects.keys() == database.image_objects.keys()
