@@ -143,3 +143,18 @@ def test_part_areas_layout_and_palettes(rendered):
             assert 0.0 <= p["centroid_y"] <= 1.0 and 0.0 < p["extent_y"] <= 1.0
         with Image.open(out / o["thumbnail"]) as thumb:
             assert thumb.format == "JPEG" and thumb.size == (ro.THUMB_SIZE, ro.THUMB_SIZE)
+
+
+def test_obj_reader_gives_texture_coordinates_per_triangle_corner():
+    from furniture_colorizer.core import obj
+
+    text = ("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+            "vt 0 0\nvt 1 0\nvt 1 1 0\nvt 0 1\n"
+            "f 1/1/1 2/2/1 3/3/1 4/4/1\n"  # a quad: two fan triangles
+            "f 1//1 2//1 3//1\n"  # no texture coordinates
+            "f -4/-4 -3/-3 -2/-2\n"  # relative indices
+            "f 1/9 2/2 3\n")  # an index past the vt read so far, and a bare corner
+    mesh = obj.parse_obj(text)
+    assert mesh.triangles.tolist() == [[0, 1, 2], [0, 2, 3], [0, 1, 2], [0, 1, 2], [0, 1, 2]]
+    assert mesh.tri_texcoords.tolist() == [[0, 1, 2], [0, 2, 3], [-1, -1, -1], [0, 1, 2], [-1, 1, -1]]
+    assert mesh.texcoords.tolist() == [[0, 0], [1, 0], [1, 1], [0, 1]] and mesh.n_texcoords == 4

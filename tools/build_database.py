@@ -93,7 +93,8 @@ def render_records(cache: Path, out: Path) -> list:
     if not index.is_file():
         return []
     records = []
-    for r in load_json(index)["image_objects"]:
+    data = load_json(index)
+    for r in data.get("image_objects", data.get("objects", [])):
         thumb = None
         if r.get("thumbnail"):
             src = (cache / "renders" / r["thumbnail"])
