@@ -95,15 +95,16 @@ def test_decoding_rejects_blended_label_pixels():
     assert invalid == 2
 
 
-def test_parts_group_roles_by_shared_material():
+def test_parts_group_roles_by_their_main_material():
     record = {"category": "chair", "materials": [{"material_category": "wood"}, {"material_category": "fabric"},
                                                  {"material_category": None}],
               "components": [{"role": "frame", "material": 0, "area": 1.0}, {"role": "legs", "material": 0, "area": 1.0},
                              {"role": "seat", "material": 1, "area": 2.0}, {"role": "back", "material": 1, "area": 0.5},
                              {"role": "back", "material": 0, "area": 0.1}, {"role": "arms", "material": 2, "area": 1.0}]}
     parts = ro.model_parts(record)
-    assert [p["roles"] for p in parts] == [["frame", "seat", "back", "legs"], ["arms"]]
-    assert parts[0]["material_category"] == "fabric" and parts[1]["material_category"] is None
+    # The sliver of wood on the back does not pull the upholstery into the wooden part.
+    assert [p["roles"] for p in parts] == [["frame", "legs"], ["seat", "back"], ["arms"]]
+    assert [p["material_category"] for p in parts] == ["wood", "fabric", None]
 
 
 def test_parts_are_consistent_with_the_models_materials(rendered):
@@ -117,9 +118,14 @@ def test_parts_are_consistent_with_the_models_materials(rendered):
         assert set().union(*groups).isdisjoint(o["hidden_roles"])
         assert set().union(*groups) | set(o["hidden_roles"]) == {c["role"] for c in record["components"]}
         role_part = {r: i for i, g in enumerate(groups) for r in g}
-        for c in record["components"]:
-            if c["role"] in role_part:  # components of one material lie in one part
-                assert part_of_material.setdefault((o["id"], c["material"]), role_part[c["role"]]) == role_part[c["role"]]
+        # Every part is led by one material, and each role sits with the material covering most of it.
+        for role, i in role_part.items():
+            areas = {}
+            for c in record["components"]:
+                if c["role"] == role:
+                    areas[c["material"]] = areas.get(c["material"], 0.0) + c["area"]
+            main = max(areas, key=areas.get)
+            assert part_of_material.setdefault((o["id"], main), i) == i
         names = {m["name"] for m in record["materials"]}
         for p in o["parts"]:
             assert p["materials"] and set(p["materials"]) <= names

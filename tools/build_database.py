@@ -115,7 +115,8 @@ def photo_records(cache: Path, out: Path) -> tuple[list, list]:
     if not index.is_file():
         return [], []
     records = []
-    for r in load_json(index)["image_objects"]:
+    data = load_json(index)
+    for r in data.get("image_objects", data.get("objects", [])):
         thumb = f"thumbs/{r['id']}.jpg"
         palette_strip(r["palette"], out / thumb)
         records.append({
@@ -128,8 +129,10 @@ def photo_records(cache: Path, out: Path) -> tuple[list, list]:
     scenes = []
     if scenes_path.is_file():
         known = {r["id"] for r in records}
-        for s in load_json(scenes_path)["scene_records"]:
-            objects = [o for o in s["objects"] if o in known]
+        data = load_json(scenes_path)
+        for s in data.get("scene_records", data.get("scenes", [])):
+            ids = [o["id"] if isinstance(o, dict) else o for o in s["objects"]]
+            objects = [o for o in ids if o in known]
             if len(objects) >= 2:
                 scenes.append({"id": s["id"], "source": s.get("dataset", "photo"), "objects": objects})
     return records, scenes

@@ -49,7 +49,7 @@ SCHEMA = "furniture_colorizer.render_objects"
 SCHEMA_VERSION = 1
 # Bump when what a model's renders or records hold changes (core/palette.py's
 # bytes and the settings below are part of the cache key already).
-RENDER_VERSION = "1"
+RENDER_VERSION = "2"  # 2: parts by each role's main material
 SEED = 0
 
 RESOLUTION = 160  # square renders; about 60 x 60 object pixels at the least
@@ -59,7 +59,8 @@ THUMB_QUALITY = 85
 MIN_PART_SHARE = 0.01  # parts with fewer of the object's pixels are hidden
 FILL = 0.92  # share of the frame the bounding box may fill
 # (name, camera azimuth from the front in degrees (negative: to the viewer's left, -x), elevation)
-VIEWS = (("front-left", -35.0, 18.0), ("front-right", 35.0, 18.0), ("high-three-quarter", -55.0, 40.0))
+VIEWS = (("front-left", -35.0, 18.0), ("front-right", 35.0, 18.0), ("high-three-quarter", -55.0, 40.0),
+         ("front", 0.0, 25.0))
 QUICK_IDS = ("sh3d-blendswap-cc0-oakChair", "sh3d-blendswap-cc0-oakTable", "sh3d-blendswap-cc0-bed1")
 DEFAULT_MTL = "jar/default_materials.mtl"  # the default catalog's built-in materials (model_library.py)
 
@@ -125,36 +126,28 @@ def corner_uvs(sh3d: Path, record: dict, triangles: np.ndarray) -> np.ndarray | 
 
 
 def model_parts(record: dict) -> list:
-    """Groups of roles: roles whose components share a designer material are one part (union-find).
+    """Groups of roles by material: each role goes with the designer material covering most of it.
 
-    Per part: sorted roles, the designer materials under it and the majority
-    material category by component area.
+    The paper's annotators split an image object into parts by material and
+    colour, so a part is one material and the roles it is the main material
+    of. Grouping by any shared material instead would let a sliver of wood on
+    an upholstered back merge the whole chair into one part.
     """
-    parent: dict = {}
-
-    def find(x):
-        while parent.setdefault(x, x) != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
+    role_areas = defaultdict(Counter)
     for comp in record["components"]:
-        parent[find(("role", comp["role"]))] = find(("material", comp["material"]))
-    groups = defaultdict(lambda: {"roles": set(), "materials": set(), "areas": Counter()})
-    for comp in record["components"]:
-        group = groups[find(("role", comp["role"]))]
-        group["roles"].add(comp["role"])
-        group["materials"].add(comp["material"])
-        category = record["materials"][comp["material"]].get("material_category")
-        group["areas"][category] += comp["area"]
+        role_areas[comp["role"]][comp["material"]] += comp["area"]
+    main_material = {role: areas.most_common(1)[0][0] for role, areas in role_areas.items()}
     vocabulary = roles.category(record["category"]).roles
+    by_material = defaultdict(list)
+    for role, material in main_material.items():
+        by_material[material].append(role)
     parts = []
-    for group in groups.values():
-        known = Counter({c: a for c, a in group["areas"].items() if c})
+    for material, part_roles in by_material.items():
+        materials = sorted({m for r in part_roles for m in role_areas[r]})
         parts.append({
-            "roles": sorted(group["roles"], key=vocabulary.index),
-            "materials": sorted(group["materials"]),
-            "material_category": known.most_common(1)[0][0] if known else None,
+            "roles": sorted(part_roles, key=vocabulary.index),
+            "materials": materials,  # indices; view_object names them
+            "material_category": record["materials"][material].get("material_category"),
         })
     return sorted(parts, key=lambda p: vocabulary.index(p["roles"][0]))
 
