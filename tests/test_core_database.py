@@ -58,7 +58,7 @@ def test_photo_objects_keep_no_photo(shipped):
 def copy(tmp_path):
     for name in FILES:
         shutil.copyfile(DATABASE / name, tmp_path / name)
-    (tmp_path / "thumbs").symlink_to(DATABASE / "thumbs")
+    shutil.copytree(DATABASE / "thumbs", tmp_path / "thumbs")
     return tmp_path
 
 

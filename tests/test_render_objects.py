@@ -49,10 +49,10 @@ def rendered(tmp_path_factory):
     return record, result, out
 
 
-def test_three_views_render_without_skips(rendered):
+def test_every_view_renders_without_skips(rendered):
     record, result, out = rendered
     assert result["skips"] == []  # a label pixel that decodes to no role would be a skip
-    assert [o["id"] for o in result["objects"]] == [f"render-{record['id']}-v{k}" for k in range(3)]
+    assert [o["id"] for o in result["objects"]] == [f"render-{record['id']}-v{k}" for k in range(len(ro.VIEWS))]
     for o in result["objects"]:
         assert o["source"] == "render" and o["model"] == record["id"]
         assert o["split"] == record["split"] and o["category"] == record["category"]

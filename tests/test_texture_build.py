@@ -237,3 +237,200 @@ def test_garden_rocks_are_outdoor_but_a_rocking_chair_is_not():
     assert bt._is_outdoor(use("1K-cave_rock_1-diffuse.jpg", "stone", "Stone lantern"))
     assert bt._is_outdoor(use("texture.jpg", "LeavesAndBark", "Tree"))
     assert not bt._is_outdoor(use("wood.jpg", "rocking_chair_wood", "Rocking chair"))
+
+
+# ------------------------------------------------------------------ contact-sheet halo
+
+def test_a_faint_pale_edge_line_is_trimmed_but_a_grout_line_is_not():
+    # darkness (255 - darkest channel) of a 64x64 tile pattern: 60 inside, grout lines of 20 every 16 px
+    d = np.full((64, 64), 60.0)
+    d[::16] = 20.0
+    d[:, ::16] = 20.0
+    box = (0, 64, 0, 64)
+    assert ts._trim_halo(d, box) == box            # the grout line at the edge recurs inside: kept
+    halo = d.copy()
+    halo[-1] = 10.0                                # a bottom line paler than every inner line: gutter bleed
+    halo[:, -2:] = 12.0                            # two such columns on the right
+    assert ts._trim_halo(halo, box) == (0, 63, 0, 62)
+    # too faint to be told from the material (within HALO_MARGIN of the palest inner line)
+    faint = d.copy()
+    faint[-1] = 20.0 - ts.HALO_MARGIN + 0.5
+    assert ts._trim_halo(faint, box) == box
+
+
+# ------------------------------------------------------------------ Debian copyright files (game sources)
+
+import texture_sources_games as tg  # noqa: E402
+
+COPYRIGHT = """Format: https://www.debian.org/doc/packaging-manuals/copyright-format/1.0/
+Upstream-Name: Demo
+Comment:
+ Some comment.
+
+Files: *
+Copyright: 2002-2014, The Demo Team
+License: GPL-2+
+
+Files:
+ base/textures/tex_a/wood001.png
+ base/textures/tex_a/wood001_nm.png
+ base/textures/tex_b/*
+Copyright:
+ Nate Wright, "bart"
+ Werner Höhrer (hoehrer);MCR
+ Holger 'ShipIt' Gellrich
+ Holger "ShipIt" Gellrich
+License: CC-BY-3.0
+
+Files: base/textures/tex_b/sign?.jpg
+Copyright: Someone
+License: GPL-2
+
+License: GPL-2+
+ On Debian systems, the complete text of the GNU General Public License
+ version 2 can be found in "/usr/share/common-licenses/GPL-2".
+
+License: Expat
+ Permission is hereby granted, free of charge.
+ .
+ THE SOFTWARE IS PROVIDED "AS IS".
+"""
+
+
+def test_debian_copyright_stanzas_and_the_last_match_decides():
+    st = tg.parse_debian_copyright(COPYRIGHT)
+    assert [s.licence for s in st] == ["GPL-2+", "CC-BY-3.0", "GPL-2"]     # licence texts are no stanzas
+    assert st[1].files == ("base/textures/tex_a/wood001.png", "base/textures/tex_a/wood001_nm.png",
+                           "base/textures/tex_b/*")
+    assert st[0].holders == ("2002-2014, The Demo Team",)
+    assert tg.licence_for("base/textures/tex_a/wood001.png", st).licence == "CC-BY-3.0"
+    assert tg.licence_for("base/textures/tex_a/wood002.png", st).licence == "GPL-2+"      # only '*' matches
+    assert tg.licence_for("base/textures/tex_b/deep/x.png", st).licence == "CC-BY-3.0"    # '*' crosses '/'
+    assert tg.licence_for("base/textures/tex_b/sign1.jpg", st).licence == "GPL-2"          # later stanza wins
+    assert tg.licence_for("base/textures/tex_b/sign10.jpg", st).licence == "CC-BY-3.0"     # '?' is one character
+    assert tg.licence_for("x", st[1:]) is None
+    assert tg.holder_names(st[1].holders) == ['Nate Wright, "bart"', "Werner Höhrer (hoehrer)", "MCR",
+                                              "Holger 'ShipIt' Gellrich"]
+    texts = tg.licence_texts(COPYRIGHT)
+    assert texts["Expat"] == 'Permission is hereby granted, free of charge.\n\nTHE SOFTWARE IS PROVIDED "AS IS".'
+    assert set(texts) == {"GPL-2+", "Expat"}
+
+
+def test_only_licences_that_may_ship_under_gpl3_are_kept():
+    assert tg.GAME_LICENCES["GPL-2+"] == "GPL-2.0-or-later"
+    assert tg.GAME_LICENCES["GPL-2"] is None            # GPL-2.0-only cannot be relicensed to GPL-3
+    assert tg.GAME_LICENCES["CC-BY-SA-3.0"] is None
+    assert all(v is None or v in bt.LICENCE_RANK for v in tg.GAME_LICENCES.values())
+    assert "CC-BY-NC-3.0" not in tg.GAME_LICENCES       # an unknown licence stops the build instead
+
+
+def test_attribution_names_a_small_group_and_points_to_the_list_for_a_large_one():
+    assert bt.game_attribution("Team", ["A", "B"]) == "A, B"
+    assert bt.game_attribution("Team", []) == "Team"
+    many = [f"Author {i}" for i in range(bt.MAX_NAMED_HOLDERS + 1)]
+    assert bt.game_attribution("Team", many).startswith(f"Team and contributors ({len(many)} authors")
+
+
+# ------------------------------------------------------------------ UFO:AI category table
+
+def test_ufoai_rules_read_folder_and_name():
+    rule = lambda folder, stem: tg.ufoai_rule(folder, stem)[0]      # noqa: E731
+    assert rule("tex_buildings", "carpet027") == "carpet"           # 'car' (vehicles) must not match carpet
+    assert rule("tex_mattn", "car_a") is None
+    assert rule("tex_buildings", "wallpaper004") == "wallpaper"     # before the generic 'wall'
+    assert rule("tex_buildings", "wall019") == "?"                  # the name does not say the material
+    assert rule("tex_buildings", "wall_ind01") is None              # sci-fi industrial panels
+    assert rule("tex_mattn", "door017") is None
+    assert rule("tex_mattn", "window003") is None
+    assert rule("tex_mattn", "marmor") == "stone"                   # German for marble
+    assert rule("tex_material", "c_white") is None                  # a 32-px colour chip
+    assert rule("tex_material", "metall003") == "metal"
+    assert rule("tex_furniture", "textil002") == "fabric"
+    assert rule("tex_furniture", "kitchen001") is None
+    assert rule("tex_streets", "base") is None                      # a whole outdoor folder
+    assert rule("tex_unknown", "wood001") is None
+
+
+@pytest.mark.parametrize("rule, by_eye, rejected", [
+    (tg.ufoai_rule, tg.UFOAI_BY_EYE, tg.UFOAI_REJECTED_BY_EYE),
+    (tg.nexuiz_rule, tg.NEXUIZ_BY_EYE, tg.NEXUIZ_REJECTED_BY_EYE),
+    (tg.openarena_rule, tg.OPENARENA_BY_EYE, tg.OPENARENA_REJECTED_BY_EYE),
+])
+def test_the_by_eye_tables_only_name_files_the_rules_leave_to_them(rule, by_eye, rejected):
+    from core import materials
+
+    for key, category in by_eye.items():
+        folder, stem = key.split("/")
+        assert rule(folder, stem)[0] == "?", key          # a rule already decides it
+        assert category in materials.NAMES, key
+    for key, why in rejected.items():
+        folder, stem = key.split("/")
+        assert rule(folder, stem)[0] is not None, key     # a rule already leaves it out
+        assert key not in by_eye and why, key
+
+
+def test_nexuiz_rules_keep_material_folders_and_drop_damage_and_bands():
+    rule = lambda folder, stem: tg.nexuiz_rule(folder, stem)[0]     # noqa: E731
+    assert rule("evil1_walls", "wallpaper") == "wallpaper"
+    assert rule("evil1_walls", "wallpaper_drk_hole") is None        # a hole in it
+    assert rule("evil1_floors", "carpet_drty_blood") is None
+    assert rule("evil2_basefloor", "flr_cemtile_bigbrk") is None    # broken tiles
+    assert rule("eX", "eX_cretebase_01") == "concrete"              # names are matched lower-cased
+    assert rule("evil8_floor", "e8clangfloor04") == "metal"
+    assert rule("evil8_floor", "e8warning2") is None
+    assert rule("evil4_techwalls", "anything") is None              # a folder not listed
+    assert rule("egyptsoc_trim", "s064-01") is None
+    assert rule("evil2_basewall", "dirtybrick") == "concrete"       # a brick's name, not dirt
+    oa = lambda folder, stem: tg.openarena_rule(folder, stem)[0]    # noqa: E731
+    assert oa("acc_dm5", "stnlarge_dirty") is None
+    assert oa("proto2", "marble02pillar") is None                   # a pillar, not a surface
+    assert oa("oquartz", "sbrick2a") == "concrete"
+
+
+def test_read_pk3_keeps_colour_images_only(tmp_path):
+    import zipfile
+
+    buf = io.BytesIO()
+    Image.new("RGB", (8, 8), (200, 100, 50)).save(buf, "PNG")
+    pk3 = tmp_path / "t.pk3"
+    with zipfile.ZipFile(pk3, "w") as z:
+        for name in ("textures/tex_b/wall002.png", "textures/tex_a/wood001.png", "textures/tex_a/wood001_nm.png",
+                     "textures/tex_a/wood001_gm.png", "textures/tex_a/notes.txt", "top.png"):
+            z.writestr(name, buf.getvalue())
+    found = tg.read_pk3(pk3)
+    assert [(t.folder, t.stem) for t in found] == [("tex_a", "wood001"), ("tex_b", "wall002")]
+    assert Image.open(io.BytesIO(found[0].data)).size == (8, 8)
+    assert tg.count_maps(pk3) == 2
+
+
+def test_a_recoloured_texture_is_one_material_but_another_pattern_is_not():
+    a = _periodic(128, 8)
+    recoloured = np.clip(a[..., [2, 0, 1]] * [0.6, 1.1, 0.9] + 0.1, 0, 1)     # other hues, same pattern
+    other = _periodic(128, 9)
+    flat_a = np.full((64, 64, 3), 0.3) + 0.02 * RNG.standard_normal((64, 64, 3))
+    flat_b = np.full((64, 64, 3), 0.6) + 0.02 * RNG.standard_normal((64, 64, 3))
+    sigs = [bt.structure_signature(_pil(x)) for x in (a, other, recoloured, flat_a, flat_b)]
+    assert bt.recolour_of(sigs) == [None, None, 0, None, None]
+    assert bt.recolour_of([]) == []
+
+
+NEXUIZ_STYLE = """This package was debianized by Someone.
+
+Nexuiz is © 2002 - 2009 Alientrap, Lee Vermeulen <lvermeulen@shaw.ca>
+
+This program is free software; you can redistribute it and/or
+modify it under the terms of the GNU General Public License
+as published by the Free Software Foundation; either version 2
+of the License, or (at your option) any later version.
+"""
+
+
+def test_a_free_form_gpl2_or_later_copyright_file_covers_every_file():
+    st = tg.whole_package_stanzas(NEXUIZ_STYLE)
+    assert [(s.files, s.licence) for s in st] == [(("*",), "GPL-2+")]
+    assert tg.licence_for("textures/eX/eX_cretebase_01.jpg", st) is st[0]
+    assert tg.holder_names(st[0].holders) == ["Alientrap, Lee Vermeulen"]        # years and e-mail left out
+    assert tg.holder_names(("2002-2014, The UFO:AI Team",)) == ["The UFO:AI Team"]
+    with pytest.raises(ValueError):
+        tg.whole_package_stanzas(NEXUIZ_STYLE.replace("either version 2", "version 2"))   # GPL-2 only
+    assert tg.whole_package_stanzas(COPYRIGHT) == tg.parse_debian_copyright(COPYRIGHT)

@@ -1,0 +1,314 @@
+"""core/photo_parts.py and tools/database/photo_objects.py on the real photos in /work/shared/data/photos.
+
+The photos are read where they are; nothing is copied into the repository.
+Tests that need them or OpenCV are skipped when either is missing.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from furniture_colorizer.core import photo_parts as pp
+from furniture_colorizer.core.palette import Palette, srgb_to_lab
+
+ROOT = Path(__file__).resolve().parents[1]
+PHOTOS = Path("/work/shared/data/photos")
+COCO = PHOTOS / "coco_indoor"
+IKEA = PHOTOS / "ikea" / "images"
+
+needs_photos = pytest.mark.skipif(not PHOTOS.is_dir(), reason="the shared photos are not on this machine")
+try:
+    import cv2  # noqa: F401
+
+    HAVE_CV2 = True
+except ImportError:
+    HAVE_CV2 = False
+needs_cv2 = pytest.mark.skipif(not HAVE_CV2, reason="OpenCV (opencv-python-headless) is not installed")
+
+
+def _load(path: Path) -> np.ndarray:
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"), dtype=np.float64) / 255.0
+
+
+def _coco_polygon(stem: str, line: int) -> tuple:
+    """(image, class id, (N, 2) pixel points) of one YOLO label line."""
+    image = _load(COCO / "images" / f"{stem}.jpg")
+    h, w = image.shape[:2]
+    values = (COCO / "labels" / f"{stem}.txt").read_text().splitlines()[line].split()
+    points = np.asarray(values[1:], dtype=np.float64).reshape(-1, 2) * (w, h)
+    return image, int(values[0]), points
+
+
+def _shoelace(points: np.ndarray) -> float:
+    x, y = points[:, 0], points[:, 1]
+    return 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+# --- polygons ---------------------------------------------------------------------------
+
+def test_polygon_mask_takes_the_pixels_whose_centres_are_inside():
+    # a 4 x 3 rectangle from (1, 1) to (5, 4): columns 1-4, rows 1-3
+    mask = pp.polygon_mask((6, 7), [(1, 1), (5, 1), (5, 4), (1, 4)])
+    expected = np.zeros((6, 7), dtype=bool)
+    expected[1:4, 1:5] = True
+    np.testing.assert_array_equal(mask, expected)
+    # a triangle below the diagonal x = y: row r spans x in [0, r + 0.5), so it holds the r pixels
+    # whose centres are left of the diagonal (centres on it fall out by the half-open rule)
+    for order in (1, -1):  # either winding
+        tri = pp.polygon_mask((10, 10), [(0, 0), (10, 10), (0, 10)][::order])
+        assert [int(n) for n in tri.sum(axis=1)] == list(range(10))
+        assert tri[9, :9].all() and not tri[9, 9]
+
+
+@needs_photos
+def test_coco_polygon_mask_matches_the_polygon_area_and_an_independent_rasteriser():
+    from PIL import Image, ImageDraw
+
+    image, cls, points = _coco_polygon("000000000133", 0)  # the bed
+    assert cls == 59
+    h, w = image.shape[:2]
+    mask = pp.polygon_mask((h, w), points)
+    assert abs(mask.sum() - _shoelace(points)) / _shoelace(points) < 0.005
+    drawn = Image.new("L", (w, h), 0)
+    ImageDraw.Draw(drawn).polygon([tuple(p) for p in points], fill=1)
+    other = np.asarray(drawn).astype(bool)
+    assert (mask & other).sum() / (mask | other).sum() > 0.99
+    # the bed is in the lower right of the photo, not the upper left
+    x0, y0, x1, y1 = pp.bbox_of(mask)
+    assert x1 > 0.9 * w and y1 > 0.8 * h
+
+
+@needs_photos
+def test_polygon_object_keeps_its_mask_and_reports_it_in_photo_coordinates():
+    image, _, points = _coco_polygon("000000000514", 0)  # a bed filling much of the photo
+    h, w = image.shape[:2]
+    mask = pp.polygon_mask((h, w), points)
+    data = pp.analyse_object(image, mask=mask, seed=0)
+    assert data["method"] == "mask"
+    assert data["mask"]["area_fraction"] == pytest.approx(mask.mean(), rel=0.03)
+    x0, y0, x1, y1 = pp.bbox_of(mask)
+    np.testing.assert_allclose(data["mask"]["bbox"], [x0 / w, y0 / h, x1 / w, y1 / h], atol=0.01)
+    assert 1 <= len(data["parts"]) <= pp.MAX_PARTS
+    assert sum(p["area"] for p in data["parts"]) == pytest.approx(1.0, abs=1e-3)
+
+
+# --- GrabCut --------------------------------------------------------------------------------
+
+@needs_photos
+@needs_cv2
+def test_grabcut_on_an_ikea_crop_finds_the_bed_and_leaves_the_room():
+    image = _load(IKEA / "00000409_001.jpg")  # a MALM bed with white bedding in a darker room
+    seg = pp.segment_object(image, seed=0)
+    assert seg.method.startswith("grabcut")
+    assert 0.25 < seg.mask.mean() < 0.7  # the bed fills much of the crop, not all of it
+    lightness = srgb_to_lab(seg.image)[..., 0]
+    assert lightness[seg.mask].mean() > lightness[~seg.mask].mean() + 20
+    x0, y0, x1, y1 = pp.bbox_of(seg.mask)
+    h, w = seg.mask.shape
+    assert abs((x0 + x1) / 2 - w / 2) < 0.15 * w and abs((y0 + y1) / 2 - h / 2) < 0.15 * h
+
+
+@needs_photos
+@needs_cv2
+@pytest.mark.parametrize("stem, line", [("000000000283", 2), ("000000000446", 9)])  # a chair, a sofa
+def test_grabcut_in_a_box_agrees_with_the_coco_polygon(stem, line):
+    # The polygons are the only true masks among the photos; a box cut 5% wider
+    # than each plays an IKEA crop. Over all 34 such boxes GrabCut scores
+    # precision 0.62 / recall 0.65 (photo_objects.py --eval-grabcut); on these
+    # two it does well, and a change that breaks it shows here.
+    image, _, points = _coco_polygon(stem, line)
+    h, w = image.shape[:2]
+    truth = pp.polygon_mask((h, w), points)
+    x0, y0, x1, y1 = pp.bbox_of(truth)
+    px, py = (x1 - x0) // 20, (y1 - y0) // 20
+    box = (max(0, x0 - px), max(0, y0 - py), min(w, x1 + px), min(h, y1 + py))
+    seg = pp.segment_object(image, box=box, seed=0)
+    crop_truth = truth[box[1]:box[3], box[0]:box[2]].astype(np.float64)
+    crop_truth = pp.resize_area(crop_truth, seg.mask.shape) >= 0.5
+    precision = (seg.mask & crop_truth).sum() / seg.mask.sum()
+    recall = (seg.mask & crop_truth).sum() / crop_truth.sum()
+    assert precision > crop_truth.mean() + 0.1  # better than taking the whole box
+    assert precision > 0.75 and recall > 0.75
+
+
+@needs_cv2
+def test_grabcut_is_deterministic():
+    rng = np.random.default_rng(2)
+    image = rng.normal(0.45, 0.08, (90, 80, 3)).clip(0, 1)
+    image[15:80, 15:65] = [0.7, 0.2, 0.15] + rng.normal(0, 0.03, (65, 50, 3))
+    a = pp.analyse_object(image.clip(0, 1), seed=3)
+    b = pp.analyse_object(image.clip(0, 1), seed=3)
+    assert a == b
+    assert 0.3 < a["mask"]["area_of_box"] < 0.6  # the red block is 0.45 of the crop
+
+
+# --- rejection ---------------------------------------------------------------------------
+
+@needs_cv2
+def test_a_uniform_image_is_rejected_with_a_clear_reason():
+    blank = np.full((120, 90, 3), 0.8)
+    with pytest.raises(pp.PhotoObjectError) as err:
+        pp.segment_object(blank)
+    assert err.value.reason == "uniform"
+    assert "one colour" in str(err.value)
+    # sensor noise on a blank wall is still blank
+    noisy = blank + np.random.default_rng(0).normal(0, 0.003, blank.shape)
+    with pytest.raises(pp.PhotoObjectError) as err:
+        pp.segment_object(noisy)
+    assert err.value.reason == "uniform"
+
+
+def test_an_empty_or_tiny_mask_is_rejected():
+    image = np.random.default_rng(0).random((100, 100, 3))
+    with pytest.raises(pp.PhotoObjectError) as err:
+        pp.segment_object(image, mask=np.zeros((100, 100), dtype=bool))
+    assert err.value.reason == "too_small"
+    tiny = np.zeros((100, 100), dtype=bool)
+    tiny[10:20, 10:20] = True
+    with pytest.raises(pp.PhotoObjectError) as err:
+        pp.segment_object(image, mask=tiny)
+    assert err.value.reason == "too_small" and "pixels" in str(err.value)
+
+
+def test_a_mask_in_pieces_is_rejected_as_fragmented():
+    image = np.random.default_rng(0).random((100, 100, 3))
+    pieces = np.zeros((100, 100), dtype=bool)
+    for i in range(4):  # four equal squares, none the object
+        pieces[5 + 25 * i:25 + 25 * i, 5 + 25 * i:25 + 25 * i] = True
+    with pytest.raises(pp.PhotoObjectError) as err:
+        pp.segment_object(image, mask=pieces)
+    assert err.value.reason == "fragmented"
+
+
+def test_a_missing_opencv_is_a_clear_error_only_where_grabcut_is_needed():
+    code = (
+        "import sys; sys.modules['cv2'] = None\n"  # what an environment without OpenCV looks like
+        f"sys.path.insert(0, {str(ROOT / 'tools')!r}); import package; package.load()\n"
+        "import numpy as np\n"
+        "from furniture_colorizer.core import photo_parts as pp\n"
+        "image = np.random.default_rng(0).random((60, 60, 3))\n"
+        "mask = np.zeros((60, 60), bool); mask[10:50, 10:50] = True\n"
+        "pp.analyse_object(image, mask=mask)\n"
+        "try:\n"
+        "    pp.segment_object(image)\n"
+        "except pp.PhotoObjectError as e:\n"
+        "    print(e.reason, e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.startswith("no_opencv") and "opencv-python-headless" in out
+
+
+# --- parts -----------------------------------------------------------------------------------
+
+def _object_on_noise(top_color, bottom_color, top_rows, rng):
+    """A 60-px-wide object, rows 20-110, over a noisy gray room: `top_rows` rows of one colour above another."""
+    image = rng.normal(0.5, 0.05, (120, 100, 3))
+    mask = np.zeros((120, 100), dtype=bool)
+    mask[20:110, 20:80] = True
+    image[20:20 + top_rows, 20:80] = top_color
+    image[20 + top_rows:110, 20:80] = bottom_color
+    image[mask] += rng.normal(0, 0.02, (mask.sum(), 3))
+    return image.clip(0, 1), mask
+
+
+def test_a_two_colour_object_has_two_parts_with_their_areas_and_vertical_order():
+    rng = np.random.default_rng(0)
+    image, mask = _object_on_noise((0.8, 0.15, 0.1), (0.15, 0.25, 0.7), 27, rng)  # red cushion over blue
+    data = pp.analyse_object(image, mask=mask, seed=0)
+    parts = data["parts"]
+    assert len(parts) == 2
+    big, small = parts  # largest first
+    assert big["area"] == pytest.approx(63 / 90, abs=0.02)
+    assert small["area"] == pytest.approx(27 / 90, abs=0.02)
+    assert small["centroid_y"] > 0.8 > 0.4 > big["centroid_y"]  # red on top, blue below
+    assert small["y_range"] == pytest.approx([0.7, 1.0], abs=0.03)
+    assert big["extent_y"] == pytest.approx(0.7, abs=0.03)
+    assert srgb_to_lab(Palette.from_json(small["palette"]).colors[0])[1] > 40  # the top part is red
+    assert srgb_to_lab(Palette.from_json(big["palette"]).colors[0])[2] < -30  # the bottom one blue
+    whole = data["palette"]
+    assert len(whole["colors"]) == 5 and 0 < sum(whole["weights"]) <= 1.0 + 1e-6
+
+
+def test_shading_does_not_split_one_material_into_parts():
+    rng = np.random.default_rng(0)
+    image, mask = _object_on_noise((0.2, 0.3, 0.8), (0.2, 0.3, 0.8), 45, rng)
+    light = np.linspace(1.0, 0.55, 120)[:, None, None]  # lit from above, darker towards the floor
+    image = np.where(mask[..., None], image * light, image).clip(0, 1)
+    data = pp.analyse_object(image, mask=mask, seed=0)
+    assert len(data["parts"]) == 1 and data["parts"][0]["area"] == pytest.approx(1.0)
+
+
+def test_black_and_white_are_two_parts_although_they_share_a_chromaticity():
+    rng = np.random.default_rng(1)
+    image, mask = _object_on_noise((0.92, 0.92, 0.9), (0.06, 0.06, 0.06), 45, rng)
+    assert len(pp.analyse_object(image, mask=mask, seed=0)["parts"]) == 2
+
+
+# --- the build tool --------------------------------------------------------------------------
+
+def _summary(stdout: str) -> dict:
+    """The JSON summary the build prints last, after its log lines."""
+    return json.loads(stdout[stdout.index("\n{\n") + 1:])
+
+
+@needs_photos
+@needs_cv2
+def test_quick_build_writes_objects_scenes_and_resumes_from_its_cache(tmp_path):
+    cmd = [sys.executable, str(ROOT / "tools" / "database" / "photo_objects.py"),
+           "--quick", "--out", str(tmp_path), "--jobs", "1", "--review", "2"]
+    first = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    summary = _summary(first.stdout)
+    objects = json.loads((tmp_path / "image_objects.json").read_text())
+    scenes = json.loads((tmp_path / "scene_records.json").read_text())
+    assert objects["schema"] == "furniture_colorizer.photo_objects" and objects["schema_version"] == 1
+    assert summary["objects"] == len(objects["objects"]) > 0
+    ids = [o["id"] for o in objects["objects"]]
+    assert ids == sorted(ids) and len(set(ids)) == len(ids)
+    for obj in objects["objects"]:
+        assert obj["source"] == "photo" and obj["dataset"] in ("ikea", "coco")
+        assert (PHOTOS / obj["photo"]).is_file() and not Path(obj["photo"]).is_absolute()
+        assert obj["licence"] and obj["parts"] and len(obj["palette"]["colors"]) == 5
+    by_id = {o["id"]: o for o in objects["objects"]}
+    assert scenes["scenes"], "the quick build takes whole room photos, so it has scenes"
+    for scene in scenes["scenes"]:
+        assert len(scene["objects"]) >= 2
+        for member in scene["objects"]:
+            assert by_id[member["id"]]["scene"] == scene["id"]
+            assert member["palette"] == by_id[member["id"]]["palette"]
+    assert list((tmp_path / "review").glob("*.png"))
+    # a rerun redoes nothing and writes the same objects
+    second = subprocess.run(cmd[:-2] + ["--review", "0"], capture_output=True, text=True, check=True)
+    again = _summary(second.stdout)
+    assert again["from_cache"] == again["photos"] == summary["photos"]
+    assert json.loads((tmp_path / "image_objects.json").read_text()) == objects
+
+
+@needs_photos
+@needs_cv2
+def test_an_unreadable_photo_is_skipped_and_counted_not_a_crashed_build(tmp_path):
+    photos = tmp_path / "photos"
+    (photos / "ikea" / "images").mkdir(parents=True)
+    (photos / "ikea" / "images" / "00000409_001.jpg").symlink_to(IKEA / "00000409_001.jpg")
+    (photos / "ikea" / "images" / "00000409_002.jpg").write_bytes(b"not a JPEG")
+    (photos / "ikea" / "objects.json").write_text(json.dumps([
+        {"image": "00000409_001.jpg", "source_photo": "00000409", "model_id": 14, "ikea_model": "IKEA_bed_MALM"},
+        {"image": "00000409_002.jpg", "source_photo": "00000409", "model_id": 171, "ikea_model": "IKEA_table_LACK"},
+        {"image": "00000409_003.jpg", "source_photo": "00000409", "model_id": 171, "ikea_model": "IKEA_table_LACK"},
+    ]))
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, str(ROOT / "tools" / "database" / "photo_objects.py"), "--photos",
+                          str(photos), "--out", str(out), "--jobs", "1", "--review", "0"],
+                         capture_output=True, text=True, check=True)
+    summary = _summary(run.stdout)
+    assert summary["objects"] == 1 and summary["skipped"] == {"ikea/unreadable": 2}
+    assert "skip photo-ikea-00000409_002 (side_table): unreadable" in run.stdout
+    objects = json.loads((out / "image_objects.json").read_text())["objects"]
+    assert [o["category"] for o in objects] == ["bed"] and objects[0]["scene"] is None  # alone in its room
+    assert json.loads((out / "scene_records.json").read_text())["scenes"] == []
