@@ -5,9 +5,12 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 SH3D := .cache/sh3d
+UFOAI := .cache/ufoai
+NEXUIZ := .cache/nexuiz
+OPENARENA := .cache/openarena
 BLENDER_EXT := $(VENV)/lib/python3.11/site-packages/bpy/5.0/scripts/addons_core/bl_pkg/cli/blender_ext.py
 
-.PHONY: setup test demo bench textures sh3d database zip clean
+.PHONY: setup test demo bench textures sh3d ufoai nexuiz openarena database zip clean
 
 setup: $(STAMP)
 
@@ -30,8 +33,18 @@ bench: setup
 sh3d:
 	tools/fetch_sweethome3d.sh $(SH3D)
 
-textures: setup sh3d
-	$(PY) tools/build_textures.py --sh3d $(SH3D) --out database/textures --report reports/textures.json
+ufoai:
+	tools/fetch_ufoai_textures.sh $(UFOAI)
+
+nexuiz:
+	tools/fetch_nexuiz_textures.sh $(NEXUIZ)
+
+openarena:
+	tools/fetch_openarena_textures.sh $(OPENARENA)
+
+textures: setup sh3d ufoai nexuiz openarena
+	$(PY) tools/build_textures.py --sh3d $(SH3D) --ufoai $(UFOAI) --nexuiz $(NEXUIZ) --openarena $(OPENARENA) \
+		--out database/textures --report reports/textures.json
 
 # Rebuilds the image-model database (full build in .cache/fcol-database, the
 # shipped one in database/) and writes reports/database.json.

@@ -29,9 +29,9 @@ from scipy import ndimage
 from .errors import ColorizerError
 from .palette import extract_palette, srgb_to_lab
 
-# Work on images at most this many pixels on the long side: GrabCut is
-# O(pixels) per iteration and 320 px keeps a crop well under a second while
-# parts of a piece of furniture stay tens of pixels wide.
+# Parts and palettes are found on the object scaled to at most this many
+# pixels on the long side: parts of a piece of furniture stay tens of pixels
+# wide, and the clustering works on a sample of pixels anyway.
 WORK_SIDE = 320
 
 # --- GrabCut ---------------------------------------------------------------------
@@ -42,15 +42,17 @@ WORK_SIDE = 320
 # core has too; the rest is "probably object". Seeding the room's colours from
 # the whole strip, as a plain rectangle does, hands GrabCut the object's colours
 # as room wherever the object touches the crop's edge, and it then calls most
-# of the object room. Checked against the COCO polygons (the furniture boxes
-# padded by 5%): IoU 0.56 with these seeds, 0.38 with the strip all room and
-# 0.12 with a plain rectangle (tools/database/photo_objects.py --eval-grabcut).
+# of the object room. Checked against the COCO polygons (34 furniture boxes,
+# padded by 5% like a crop; `photo_objects.py --eval-grabcut`): precision 0.62
+# and recall 0.65 with these seeds, 0.58 / 0.45 with the whole strip seeded as
+# room, 0.13 / 0.10 with a plain rectangle; the whole box is 0.48 precise. A
+# larger GRABCUT_SAME_DE finds more of the object (recall 0.81 at 5) but takes
+# in walls as pale as a pale chair, which the IKEA review sheets showed often.
 # When the mask from the small core is implausible, a larger core is tried (a
 # sofa or bookcase filling its crop needs it; a chair seen through its back
 # would lose room pixels to the object with it every time).
 GRABCUT_STRIP = 0.06        # share of the crop's width/height along each side
-GRABCUT_SAME_DE = 5.0       # a strip pixel this close (ΔE) to a core colour is not seeded as room
-FRAME_ALWAYS = False
+GRABCUT_SAME_DE = 2.5       # a strip pixel this close (ΔE) to a core colour is not seeded as room
 GRABCUT_CORES = (0.2, 0.4)  # the core's width and height as a share of the crop's, tried in order
 GRABCUT_ITERATIONS = 5
 # GrabCut runs at most this size on the long side and its mask is scaled up:
@@ -78,6 +80,8 @@ TEXTURE_WEIGHT = 0.5      # per ΔE of local lightness spread (wood grain, fabri
 TEXTURE_WINDOW = 5
 MIN_SILHOUETTE = 0.3      # best silhouette of K >= 2 under this: one part
 MERGE_DE = 9.0            # clusters whose mean colours differ less than this ΔE are one part
+SHADE_CHROMA = 0.03       # ... and so are clusters this close in linear-RGB chromaticity
+SHADE_RATIO = 3.0         # ... whose luminances differ by less than this factor (light and shadow)
 MIN_PART = 0.05           # parts under this share of the object join their nearest-coloured part
 SMOOTH_WINDOW = 5         # majority filter over labels, in pixels
 
@@ -210,8 +214,7 @@ def grabcut_seeds(image: np.ndarray, core: float) -> np.ndarray:
     """GrabCut's seed labels for a crop around one object (see GRABCUT_STRIP)."""
     from scipy.spatial import cKDTree
 
-    import cv2
-
+    cv2 = _require_cv2()
     h, w = image.shape[:2]
     sy, sx = max(2, int(round(h * GRABCUT_STRIP))), max(2, int(round(w * GRABCUT_STRIP)))
     strip = np.zeros((h, w), dtype=bool)
@@ -229,7 +232,7 @@ def grabcut_seeds(image: np.ndarray, core: float) -> np.ndarray:
     seeds[room] = cv2.GC_PR_BGD
     # GrabCut needs some certain room to model it from: the frame where it looks like room,
     # or the whole frame when nothing does (an object filling its crop)
-    seeds[frame & room if (frame & room).any() and not FRAME_ALWAYS else frame] = cv2.GC_BGD
+    seeds[frame & room if (frame & room).any() else frame] = cv2.GC_BGD
     seeds[centre] = cv2.GC_FGD
     return seeds
 
@@ -320,7 +323,7 @@ def choose_clusters(features: np.ndarray, max_parts: int, seed: int) -> tuple:
 
     rng = np.random.default_rng(seed)
     sample = features[rng.choice(len(features), min(SAMPLE, len(features)), replace=False)]
-    best_k, best_score, best_centres, scores = 1, -1.0, sample.mean(axis=0, keepdims=True), {}
+    best_score, best_centres, scores = -1.0, sample.mean(axis=0, keepdims=True), {}
     for k in range(2, max_parts + 1):
         if len(np.unique(sample.round(3), axis=0)) < k:
             break
@@ -331,19 +334,39 @@ def choose_clusters(features: np.ndarray, max_parts: int, seed: int) -> tuple:
                                        random_state=seed))
         scores[k] = round(score, 4)
         if score > best_score:
-            best_k, best_score, best_centres = k, score, km.cluster_centers_
+            best_score, best_centres = score, km.cluster_centers_
     if best_score < MIN_SILHOUETTE:
         best_centres = sample.mean(axis=0, keepdims=True)
     return best_centres, scores
 
 
-def _merge_similar(centres: np.ndarray) -> np.ndarray:
-    """Cluster index -> group index, joining clusters whose colours (true Lab) are within MERGE_DE."""
-    lab = centres[:, :3] / np.array([L_WEIGHT, 1.0, 1.0])
-    group = np.arange(len(centres))
-    for i in range(len(centres)):
-        for j in range(i + 1, len(centres)):
-            if np.linalg.norm(lab[i] - lab[j]) < MERGE_DE:
+def _linear(rgb: np.ndarray) -> np.ndarray:
+    rgb = np.asarray(rgb, dtype=np.float64)
+    return np.where(rgb <= 0.04045, rgb / 12.92, ((rgb + 0.055) / 1.055) ** 2.4)
+
+
+def same_material(rgb_a: np.ndarray, rgb_b: np.ndarray) -> bool:
+    """Whether two mean colours look like one surface: nearly equal, or one a shaded copy of the other.
+
+    Shading scales linear RGB, so it keeps the chromaticity rgb / (r + g + b)
+    and changes only the luminance, by a bounded factor; black and white share
+    a chromaticity too, but not a luminance within that factor.
+    """
+    if np.linalg.norm(srgb_to_lab(rgb_a) - srgb_to_lab(rgb_b)) < MERGE_DE:
+        return True
+    la, lb = _linear(rgb_a) + 1e-4, _linear(rgb_b) + 1e-4
+    chroma = np.linalg.norm(la / la.sum() - lb / lb.sum())
+    y = np.array([0.2126, 0.7152, 0.0722])
+    ratio = max(la @ y, lb @ y) / min(la @ y, lb @ y)
+    return bool(chroma < SHADE_CHROMA and ratio < SHADE_RATIO)
+
+
+def _merge_similar(means: np.ndarray) -> np.ndarray:
+    """Cluster index -> group index, joining clusters of the same material (`same_material`)."""
+    group = np.arange(len(means))
+    for i in range(len(means)):
+        for j in range(i + 1, len(means)):
+            if group[j] != group[i] and same_material(means[i], means[j]):
                 group[group == group[j]] = group[i]
     return np.unique(group, return_inverse=True)[1]
 
@@ -352,8 +375,7 @@ def _majority_filter(labels: np.ndarray, mask: np.ndarray, k: int) -> np.ndarray
     """Each mask pixel takes the part most common in its window: removes speckle, keeps edges."""
     votes = np.stack([ndimage.uniform_filter((labels == i).astype(np.float64), SMOOTH_WINDOW)
                       for i in range(k)])
-    out = np.where(mask, votes.argmax(axis=0), -1)
-    return out
+    return np.where(mask, votes.argmax(axis=0), -1)
 
 
 def _absorb_small(labels: np.ndarray, lab: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -372,8 +394,11 @@ def find_parts(image: np.ndarray, mask: np.ndarray, *, max_parts: int = MAX_PART
     """Part labels inside the mask (largest part 0, -1 outside) and the silhouette scores."""
     features = pixel_features(image, mask)
     centres, scores = choose_clusters(features, max_parts, seed)
-    group = _merge_similar(centres)
     nearest = ((features[:, None, :] - centres[None]) ** 2).sum(axis=2).argmin(axis=1)
+    pixels = image[mask]
+    means = np.array([pixels[nearest == i].mean(axis=0) if (nearest == i).any() else pixels.mean(axis=0)
+                      for i in range(len(centres))])
+    group = _merge_similar(means)
     labels = np.full(mask.shape, -1)
     labels[mask] = group[nearest]
     k = int(group.max()) + 1
@@ -438,14 +463,19 @@ def segment_object(image, *, mask=None, box=None, seed: int = 0, max_parts: int 
 
 
 def _layout(rows: np.ndarray, top: int, bottom: int) -> dict:
-    """Vertical layout of some rows of an object spanning rows [top, bottom): 0 = bottom, 1 = top."""
+    """Vertical layout of a part's pixel rows in an object spanning rows [top, bottom).
+
+    Heights are shares of the object's height above its bottom edge: 0 at the
+    bottom, 1 at the top (image rows grow downwards, so they are flipped).
+    """
     height = bottom - top
-    def up(r):  # the height above the object's bottom of a row's centre, as a share of the object's
-        return (bottom - (r + 0.5)) / height
+    low = (bottom - rows.max() - 1) / height
+    high = (bottom - rows.min()) / height
+    centre = (bottom - rows.mean() - 0.5) / height
     return {
-        "centroid_y": round(float(up(rows.mean())), 4),
-        "extent_y": round(float((rows.max() - rows.min() + 1) / height), 4),
-        "y_range": [round(float((bottom - rows.max() - 1) / height), 4), round(float((bottom - rows.min()) / height), 4)],
+        "centroid_y": round(float(centre), 4),
+        "extent_y": round(float(high - low), 4),
+        "y_range": [round(float(low), 4), round(float(high), 4)],
     }
 
 

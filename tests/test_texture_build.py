@@ -431,6 +431,54 @@ def test_a_free_form_gpl2_or_later_copyright_file_covers_every_file():
     assert tg.licence_for("textures/eX/eX_cretebase_01.jpg", st) is st[0]
     assert tg.holder_names(st[0].holders) == ["Alientrap, Lee Vermeulen"]        # years and e-mail left out
     assert tg.holder_names(("2002-2014, The UFO:AI Team",)) == ["The UFO:AI Team"]
+    assert tg.holder_names(("© 2006-2008 leileilol", "© Yves Allaire (evillair)")) == ["leileilol",
+                                                                                     "Yves Allaire (evillair)"]
     with pytest.raises(ValueError):
         tg.whole_package_stanzas(NEXUIZ_STYLE.replace("either version 2", "version 2"))   # GPL-2 only
     assert tg.whole_package_stanzas(COPYRIGHT) == tg.parse_debian_copyright(COPYRIGHT)
+
+
+def test_game_candidates_apply_licence_rules_and_eye_tables(tmp_path):
+    import zipfile
+
+    def png(a: np.ndarray) -> bytes:
+        buf = io.BytesIO()
+        _pil(a).save(buf, "PNG")
+        return buf.getvalue()
+
+    wood = png(_periodic(64, 11))
+    cache = tmp_path / "game"
+    cache.mkdir()
+    (cache / "VERSION").write_text("1.0-1\n")
+    text = COPYRIGHT.replace("base/textures/tex_b/sign?.jpg", "base/textures/tex_a/gpl2only.png")
+    (cache / "copyright").write_text(text, encoding="utf-8")
+    with zipfile.ZipFile(cache / "t.pk3", "w") as z:
+        for name in ("wood001.png", "wood001_nm.png", "gpl2only.png", "door001.png", "wall001.png", "wall002.png",
+                     "wall003.png", "grass001.png"):
+            z.writestr(f"textures/tex_a/{name}", wood)
+        z.writestr("textures/tex_a/wall003.jpg", wood)          # the same texture stored twice: the .jpg is kept
+
+    def rule(folder, stem):
+        if stem.startswith("wood") or stem.startswith("gpl2") or stem.startswith("grass"):
+            return "wood", "test"
+        return ("?", "test") if stem.startswith("wall") else (None, "test")
+
+    source = bt.GameSource(origin="Demo", id_prefix="demo", package="demo-textures", archive="t.pk3",
+                           copyright_path_prefix="base/", team="The Demo Team", rule=rule,
+                           by_eye={"tex_a/wall001": "paint"}, rejected_by_eye={"tex_a/wall002": "a stain"},
+                           stanzas=tg.parse_debian_copyright, intro=("Demo {package}.",))
+    counts = bt.new_counts()
+    found = {c.id: c for c in bt.game_candidates(source, cache, counts)}
+    assert sorted(found) == ["demo-a-wall001", "demo-a-wall002", "demo-a-wood001"]
+    wood_c = found["demo-a-wood001"]
+    assert wood_c.licence == "CC-BY-3.0" and wood_c.category == "wood"     # tex_a/wood001.png is listed
+    assert wood_c.attribution == "Nate Wright, \"bart\", Werner Höhrer (hoehrer), MCR, Holger 'ShipIt' Gellrich"
+    assert wood_c.source == "Demo textures (Debian demo-textures 1.0-1) / textures/tex_a/wood001.png"
+    assert found["demo-a-wall001"].licence == "GPL-2.0-or-later" and found["demo-a-wall001"].category == "paint"
+    assert found["demo-a-wall002"].rejected_by_eye == "a stain"              # measured first, dropped later
+    per = counts["by_source"]["Demo"]
+    assert per == {"duplicates": 1, "licence": 1, "not_material": 1, "no_category": 1, "outdoor": 1}
+    assert counts["licence_left_out"] == {"Demo": {"GPL-2": 1}}
+    assert counts["game_maps"] == {"Demo": 1}
+    md = "\n".join(bt.game_attribution_markdown(list(found.values()), "Demo", list(source.intro), source.team))
+    assert "Demo demo-textures 1.0-1." in md and "### Creative Commons Attribution 3.0 Unported (1 swatch)" in md

@@ -1,7 +1,8 @@
 """Build the texture library (database/textures) from real swatches.
 
-    .venv/bin/python tools/build_textures.py [--sh3d .cache/sh3d] [--out database/textures]
-                                             [--report reports/textures.json]
+    .venv/bin/python tools/build_textures.py [--sh3d .cache/sh3d] [--ufoai .cache/ufoai]
+        [--nexuiz .cache/nexuiz] [--openarena .cache/openarena]
+        [--out database/textures] [--report reports/textures.json]
 
 Sources (tools/texture_sources.py reads them):
   1. ambientCG contact sheets, /work/shared/data/textures/ambientcg/*.webp (CC0):
@@ -11,6 +12,15 @@ Sources (tools/texture_sources.py reads them):
      floor/wall textures catalog. An image is kept when its names give a
      material category and it is a tileable material rather than an image
      baked for one model's UV layout (`baked_reasons`).
+  3. Game map textures from Debian packages (tools/fetch_<game>_textures.sh
+     fill the caches; tools/texture_sources_games.py reads them): UFO: Alien
+     Invasion, Nexuiz and OpenArena 0.8.1, each file with its licence from the
+     package's copyright file. A file is kept when its licence may ship in this
+     GPL-3.0-or-later extension, its folder and name give an interior material
+     (a table per game, with the categories of nondescript names and the
+     rejections decided by eye on contact sheets), it passes the same outdoor
+     and tileability tests, and it is not another colour of a kept texture
+     (`recolour_of`).
 Then near-identical images are merged (`dedupe`), and every swatch gets a JPEG
 thumbnail and the palette of that thumbnail. The output is deterministic:
 ids are sorted, seeds fixed, and nothing depends on time or file-system order.
@@ -48,6 +58,7 @@ from core.palette import extract_palette, srgb_to_lab  # noqa: E402
 from core.textures import SCHEMA, SCHEMA_VERSION, TextureLibrary  # noqa: E402
 
 import texture_sources as src  # noqa: E402
+import texture_sources_games as games  # noqa: E402
 
 AMBIENTCG_DIR = Path("/work/shared/data/textures/ambientcg")
 
@@ -55,6 +66,7 @@ AMBIENTCG_DIR = Path("/work/shared/data/textures/ambientcg")
 # Sweet Home 3D textures are larger and keep more detail at 256 px.
 THUMB_ACG = 128
 THUMB_SH3D = 256
+THUMB_GAME = 256
 JPEG_QUALITY = 85
 
 # --- the tileability test (see baked_reasons) ---------------------------------
@@ -86,12 +98,16 @@ LICENCES = {  # from each library's LICENSE.TXT and the Debian copyright files
     "KatorLegaz": "CC-BY-3.0-US",   # 'Creative Commons Attribution 3.0 United States'
     "Reallusion": "CC-BY-3.0-US",
 }
-LICENCE_RANK = {"CC0-1.0": 0, "CC-BY-3.0": 1, "CC-BY-3.0-US": 1, "GPL-2.0-or-later": 2}
+LICENCE_RANK = {"CC0-1.0": 0, "public-domain": 0, "CC-BY-3.0": 1, "CC-BY-3.0-US": 1, "MIT": 1,
+                "GPL-2.0-or-later": 2, "GPL-3.0-or-later": 2}
 LICENCE_URLS = {
     "CC0-1.0": "https://creativecommons.org/publicdomain/zero/1.0/",
     "CC-BY-3.0": "https://creativecommons.org/licenses/by/3.0/",
     "CC-BY-3.0-US": "https://creativecommons.org/licenses/by/3.0/us/",
     "GPL-2.0-or-later": "https://www.gnu.org/licenses/old-licenses/gpl-2.0.html",
+    "GPL-3.0-or-later": "https://www.gnu.org/licenses/gpl-3.0.html",
+    "MIT": "https://opensource.org/license/mit",
+    "public-domain": "",
 }
 # Textures of the application catalog that are not interior materials (besides its 'Sky' category).
 JAR_OUTDOOR = {"Grass", "Box tree", "Paving stone"}
@@ -111,6 +127,7 @@ class Candidate:
     thumb_side: int
     uv_span: float = 0.0        # largest UV extent over the models using it (0: unknown)
     credit: dict = field(default_factory=dict)   # what ATTRIBUTION.md says about it
+    rejected_by_eye: str = ""   # why a person reviewing the contact sheets left it out ('' if not)
 
 
 # ------------------------------------------------------------------------------
@@ -250,6 +267,43 @@ def dedupe(signatures: list[np.ndarray], threshold: float = DUPLICATE_DE) -> lis
                 d = np.linalg.norm(fine[near] - fine[i], axis=-1).mean(axis=1)
                 if d.min() < threshold:
                     dup = int(near[int(np.argmin(d))])
+        out.append(dup)
+        if dup is None:
+            kept.append(i)
+    return out
+
+
+# --- recolours (game sources) ---------------------------------------------------
+STRUCTURE_SIDE = 32
+RECOLOUR_MAX = 0.3       # mean |difference| of the normalised 32x32 luminance below this: one texture
+                         # recoloured (measured on the UFO:AI swatches: the weave of couch_d/e and
+                         # textil001-003, parquet floor002/022 and wood001/s_wood001 are 0.05-0.25 apart,
+                         # the first different pair, two single tiles, 0.42)
+
+
+def structure_signature(image: Image.Image) -> np.ndarray:
+    """32x32 luminance with its mean and contrast taken out: the pattern without its colours."""
+    a = np.asarray(image.convert("L").resize((STRUCTURE_SIDE, STRUCTURE_SIDE), Image.BOX), dtype=np.float64)
+    return ((a - a.mean()) / (a.std() + 1e-6)).astype(np.float32)
+
+
+def recolour_of(signatures: list[np.ndarray], threshold: float = RECOLOUR_MAX) -> list[int | None]:
+    """For each item, the index of an earlier kept item with the same pattern, or None if kept.
+
+    The game archives ship one texture in several colours (a weave in green,
+    blue and brown; a parquet in two woods); they are one material, not more
+    swatches. Items are taken in the given order. A flat image's normalised
+    luminance is its noise, which differs from image to image, so plain
+    colour chips are told apart by `dedupe` only (UFO:AI's seat chips: 0.7).
+    """
+    out: list[int | None] = []
+    kept: list[int] = []
+    for i, sig in enumerate(signatures):
+        dup = None
+        for k in kept:
+            if float(np.abs(signatures[k] - sig).mean()) < threshold:
+                dup = k
+                break
         out.append(dup)
         if dup is None:
             kept.append(i)
@@ -415,6 +469,152 @@ def _jar_root(cache: Path) -> Path:
     return root
 
 
+@dataclass(frozen=True)
+class GameSource:
+    """How one game's texture archive becomes candidates (tables in texture_sources_games)."""
+    origin: str                 # the source's name in the report and ATTRIBUTION.md
+    id_prefix: str              # swatch ids: '<prefix>-<folder>-<name>'
+    package: str                # the Debian package
+    archive: str                # the pk3 in the cache
+    copyright_path_prefix: str  # what the copyright file puts before the archive's paths
+    team: str                   # credited when a licence group names too many authors
+    rule: object                # (folder, stem) -> (category | None | '?', rule)
+    by_eye: dict
+    rejected_by_eye: dict
+    stanzas: object             # copyright text -> list of CopyrightStanza
+    intro: tuple                # ATTRIBUTION.md paragraph ({package} is filled in)
+
+
+UFOAI = GameSource(
+    origin="UFO: Alien Invasion", id_prefix="ufoai", package="ufoai-textures", archive=games.UFOAI_PK3,
+    copyright_path_prefix=games.UFOAI_PATH_PREFIX, team="The UFO:AI Team", rule=games.ufoai_rule,
+    by_eye=games.UFOAI_BY_EYE, rejected_by_eye=games.UFOAI_REJECTED_BY_EYE,
+    stanzas=games.parse_debian_copyright,
+    intro=(
+        "Map textures of the game UFO: Alien Invasion (https://ufoai.org), Copyright 2002-2014 The UFO:AI",
+        "Team and the authors below, as the Debian package {package} ships them",
+        "(`usr/share/games/ufoai/base/0textures.pk3`). The licence and authors of every file are those",
+        "of its entry in the package's copyright file (`usr/share/doc/ufoai-textures/copyright`), which",
+        "lists the authors per group of files under one licence, not per file. Changes: downscaled and",
+        "re-encoded as JPEG. The full-size originals, the preferred form for modification, are in that",
+        "package (tools/fetch_ufoai_textures.sh fetches it) and in the game's source repository.",
+    ))
+NEXUIZ = GameSource(
+    origin="Nexuiz", id_prefix="nexuiz", package="nexuiz-textures", archive=games.NEXUIZ_PK3,
+    copyright_path_prefix="", team="Alientrap", rule=games.nexuiz_rule,
+    by_eye=games.NEXUIZ_BY_EYE, rejected_by_eye=games.NEXUIZ_REJECTED_BY_EYE,
+    stanzas=games.whole_package_stanzas,
+    intro=(
+        "Map textures of the game Nexuiz (https://www.alientrap.org/games/nexuiz/), as the Debian",
+        "package {package} ships them (`usr/share/games/nexuiz/data/textures.pk3`). Its copyright",
+        "file (`usr/share/doc/nexuiz-textures/copyright`) says: Nexuiz is (c) 2002 - 2009 Alientrap,",
+        "Lee Vermeulen <lvermeulen@shaw.ca>, free software under the GNU General Public License version",
+        "2 or (at your option) any later version; it names no other authors. Changes: downscaled and",
+        "re-encoded as JPEG. The full-size originals, the preferred form for modification, are in that",
+        "package (tools/fetch_nexuiz_textures.sh fetches it).",
+    ))
+OPENARENA = GameSource(
+    origin="OpenArena", id_prefix="openarena", package="openarena-081-textures", archive=games.OPENARENA_PK3,
+    copyright_path_prefix="", team="The OpenArena Team", rule=games.openarena_rule,
+    by_eye=games.OPENARENA_BY_EYE, rejected_by_eye=games.OPENARENA_REJECTED_BY_EYE,
+    stanzas=games.parse_debian_copyright,
+    intro=(
+        "Map textures of the game OpenArena 0.8.1 (https://openarena.ws/), as the Debian package",
+        "{package} ships them (`usr/share/games/openarena/baseoa/pak4-textures.pk3`). Its",
+        "copyright file (`usr/share/doc/openarena-081-textures/copyright`) puts every file under the",
+        "GNU General Public License version 2 or later and names the authors below for the whole",
+        "package (the game's CREDITS name who made which set). Changes: downscaled and re-encoded as",
+        "JPEG. The full-size originals, the preferred form for modification, are in that package",
+        "(tools/fetch_openarena_textures.sh fetches it).",
+    ))
+GAME_SOURCES = (UFOAI, NEXUIZ, OPENARENA)
+GAME_ORIGINS = tuple(g.origin for g in GAME_SOURCES)
+MAX_NAMED_HOLDERS = 6    # a licence group with more authors is credited as a group, listed in ATTRIBUTION.md
+
+
+def game_attribution(team: str, holders: list[str]) -> str:
+    """The attribution of one file from the authors of its licence group in a Debian copyright file.
+
+    The file lists the authors per group of files under one licence, not per
+    file: a small group is named in full; a large one by the team, with the
+    names in ATTRIBUTION.md.
+    """
+    if not holders:
+        return team
+    if len(holders) <= MAX_NAMED_HOLDERS:
+        return ", ".join(holders)
+    return f"{team} and contributors ({len(holders)} authors listed for this licence in ATTRIBUTION.md)"
+
+
+def game_candidates(src_: GameSource, cache: Path, counts: dict) -> list[Candidate]:
+    """One candidate per colour image of a game archive whose licence may ship and whose name is a material."""
+    text = (cache / "copyright").read_text(encoding="utf-8")
+    stanzas = src_.stanzas(text)
+    texts = games.licence_texts(text)
+    version = _package_version(cache)
+    origin = src_.origin
+    counts["game_maps"][origin] = games.count_maps(cache / src_.archive)
+    out = []
+    seen: set[str] = set()
+    for t in games.read_pk3(cache / src_.archive):
+        key = t.key
+        if key in seen:                  # the same texture stored as .jpg and .tga: the first is kept
+            tally(counts, "duplicates", origin)
+            counts["exact_copies"] += 1
+            continue
+        seen.add(key)
+        stanza = games.licence_for(src_.copyright_path_prefix + t.archive_path, stanzas)
+        if stanza is None or stanza.licence not in games.GAME_LICENCES:
+            raise SystemExit(f"{t.archive_path}: licence {stanza and stanza.licence!r} is not in GAME_LICENCES; "
+                             "decide whether it may ship")
+        licence = games.GAME_LICENCES[stanza.licence]
+        if licence is None:
+            tally(counts, "licence", origin)
+            left = counts["licence_left_out"].setdefault(origin, {})
+            left[stanza.licence] = left.get(stanza.licence, 0) + 1
+            continue
+        if OUTDOOR_WORDS.search(re.sub(r"[_\d]+", " ", t.stem.lower())):
+            tally(counts, "outdoor", origin)
+            continue
+        category, _rule = src_.rule(t.folder, t.stem)
+        rejected = src_.rejected_by_eye.get(key, "")
+        if category == "?":
+            category = src_.by_eye.get(key)
+            if category is None and not rejected:
+                tally(counts, "no_category", origin)
+                continue
+        if category is None and not rejected:
+            tally(counts, "not_material", origin)
+            continue
+        # A file rejected by eye is still measured like the others (the automatic
+        # tests count first); its category is then only a placeholder.
+        image = Image.open(io.BytesIO(t.data))
+        image.load()
+        holders = games.holder_names(stanza.holders)
+        out.append(Candidate(
+            id=f"{src_.id_prefix}-{slug(t.folder.removeprefix('tex_'))}-{slug(t.stem)}",
+            category=category or "paint", image=image,
+            source=f"{origin} textures (Debian {src_.package} {version}) / {t.archive_path}",
+            licence=licence, attribution=game_attribution(src_.team, holders),
+            tile_size_m=0.0, origin=origin, thumb_side=THUMB_GAME,
+            uv_span=TILED_UV_SPAN,   # map textures are repeated over the brush faces of the maps
+            credit={"file": t.archive_path, "licence_name": stanza.licence, "holders": holders,
+                    "package": f"{src_.package} {version}",
+                    # the permissive licences ask that their notice ships with the copies
+                    "licence_text": texts.get(stanza.licence, "") if licence == "MIT" else ""},
+            rejected_by_eye=rejected))
+    return out
+
+
+def _package_version(cache: Path) -> str:
+    """The Debian version the fetch script recorded ('2.5-2'), or the .deb's name says."""
+    f = cache / "VERSION"
+    if f.is_file():
+        return f.read_text(encoding="utf-8").strip()
+    debs = sorted((cache / "debs").glob("*.deb"))
+    return debs[0].name.split("_")[1] if debs else "unknown version"
+
+
 # ------------------------------------------------------------------------------
 # output
 # ------------------------------------------------------------------------------
@@ -489,6 +689,9 @@ def attribution_markdown(kept: list[Candidate]) -> str:
         lines += [f"- `{c.id}`: {c.credit['model']} ({c.credit['file']}), by {c.credit['creator']}"
                   for c in sorted(jar, key=lambda c: c.id)]
         lines.append("")
+    for source in GAME_SOURCES:
+        lines += game_attribution_markdown([c for c in kept if c.origin == source.origin], source.origin,
+                                           list(source.intro), source.team)
     notes = {
         "BlendSwap-CC-0": "Blend Swap models (CC0 1.0), converted by Emmanuel Puybaret / eTeks; credit is "
                           "not required but given.",
@@ -519,6 +722,41 @@ def attribution_markdown(kept: list[Candidate]) -> str:
     return "\n".join(lines)
 
 
+LICENCE_TITLES = {
+    "GPL-2.0-or-later": "GNU General Public License version 2 or later",
+    "GPL-3.0-or-later": "GNU General Public License version 3 or later",
+    "CC-BY-3.0": "Creative Commons Attribution 3.0 Unported",
+    "MIT": "MIT (Expat) licence",
+    "public-domain": "public domain",
+    "CC0-1.0": "CC0 1.0",
+}
+
+
+def game_attribution_markdown(items: list[Candidate], origin: str, intro: list[str], team: str) -> list[str]:
+    """ATTRIBUTION.md lines of one game source: one part per licence group of its copyright file."""
+    if not items:
+        return []
+    package = items[0].credit["package"]
+    lines = [f"## {origin} textures ({len(items)} swatches)", ""]
+    lines += [ln.format(package=package) for ln in intro] + [""]
+    groups: dict[tuple, list[Candidate]] = {}
+    for c in items:
+        groups.setdefault((c.licence, tuple(c.credit["holders"])), []).append(c)
+    for (licence, holders), group in sorted(groups.items(), key=lambda kv: (LICENCE_RANK[kv[0][0]], kv[0])):
+        url = LICENCE_URLS.get(licence, "")
+        lines += [f"### {LICENCE_TITLES[licence]} ({len(group)} swatch{'es' if len(group) != 1 else ''})", ""]
+        lines.append(f"Licence: {url}" if url else "The copyright file says: these files were granted to the "
+                     "public domain.")
+        lines.append("Authors of this licence group: " + ("; ".join(holders) if holders else team) + ".")
+        if group[0].credit.get("licence_text"):
+            lines += ["", "Licence notice, as the copyright file gives it:", ""]
+            lines += ["    " + ln if ln else "" for ln in group[0].credit["licence_text"].splitlines()]
+        lines.append("")
+        lines += [f"- `{c.id}`: {c.credit['file']}" for c in sorted(group, key=lambda c: c.id)]
+        lines.append("")
+    return lines
+
+
 def folder_size_mb(path: Path) -> float:
     return round(sum(f.stat().st_size for f in path.rglob("*") if f.is_file()) / 2 ** 20, 2)
 
@@ -527,13 +765,24 @@ def folder_size_mb(path: Path) -> float:
 # the build
 # ------------------------------------------------------------------------------
 
-def build(sh3d: Path, out: Path, report_path: Path, sheet_dir: Path = AMBIENTCG_DIR) -> dict:
+def new_counts() -> dict:
+    """The tallies of left-out images that the candidate readers fill in."""
+    return {"outdoor": 0, "no_category": 0, "baked_uv": 0, "duplicates": 0, "licence": 0, "not_material": 0,
+            "rejected_by_eye": 0, "recolours": 0, "exact_copies": 0, "missing_files": 0, "decal_strip": 0,
+            "sheets": {}, "by_source": {}, "licence_left_out": {}, "game_maps": {}}
+
+
+def build(sh3d: Path, out: Path, report_path: Path, sheet_dir: Path = AMBIENTCG_DIR,
+          game_caches: dict | None = None) -> dict:
+    """The whole build; game_caches maps a GameSource's origin to its fetched cache (none: left out)."""
     t0 = time.time()
-    counts = {"outdoor": 0, "no_category": 0, "baked_uv": 0, "duplicates": 0, "exact_copies": 0,
-              "missing_files": 0, "decal_strip": 0, "sheets": {}, "by_source": {}}
+    counts = new_counts()
     candidates = ambientcg_candidates(sheet_dir, counts)
     candidates += sh3d_candidates(sh3d, counts)
     candidates += jar_candidates(sh3d, counts)
+    for source in GAME_SOURCES:
+        if (game_caches or {}).get(source.origin) is not None:
+            candidates += game_candidates(source, game_caches[source.origin], counts)
 
     ids = [c.id for c in candidates]
     if len(set(ids)) != len(ids):
@@ -548,6 +797,9 @@ def build(sh3d: Path, out: Path, report_path: Path, sheet_dir: Path = AMBIENTCG_
                 for w in why:
                     baked_why[w] = baked_why.get(w, 0) + 1
                 continue
+        if c.rejected_by_eye:
+            tally(counts, "rejected_by_eye", c.origin)
+            continue
         if c.tile_size_m <= 0:
             c.tile_size_m = materials.category(c.category).tile_size_m
         c.image = c.image.convert("RGB")
@@ -562,6 +814,15 @@ def build(sh3d: Path, out: Path, report_path: Path, sheet_dir: Path = AMBIENTCG_
     for c, d in zip(accepted, dup_of):
         if d is not None:
             tally(counts, "duplicates", c.origin)
+    # One texture in several colours counts once (checked within the game sources).
+    game = [c for c in sorted(kept, key=lambda c: c.id) if c.origin in GAME_ORIGINS]
+    recolours = []
+    for c, r in zip(game, recolour_of([structure_signature(c.image) for c in game])):
+        if r is not None:
+            tally(counts, "recolours", c.origin)
+            recolours.append({"dropped": c.source, "kept": game[r].id})
+    dropped = {d["dropped"] for d in recolours}
+    kept = [c for c in kept if c.source not in dropped]
 
     out.mkdir(parents=True, exist_ok=True)
     write_library(kept, out)
@@ -575,20 +836,27 @@ def build(sh3d: Path, out: Path, report_path: Path, sheet_dir: Path = AMBIENTCG_
         "swatches": len(kept),
         "per_category": {k: v for k, v in per_category.items() if v},
         "per_source": per_source,
-        "excluded": {k: counts[k] for k in ("outdoor", "baked_uv", "no_category", "duplicates")},
+        "excluded": {k: counts[k] for k in ("outdoor", "baked_uv", "no_category", "duplicates", "licence",
+                                            "not_material", "rejected_by_eye", "recolours")},
         # Every image is counted once: kept, or in one of these; copies of one file count as duplicates.
         "excluded_detail": {
             "baked_uv_reasons": dict(sorted(baked_why.items())),
             "duplicates_exact_copies": counts["exact_copies"],
             "duplicates_near_identical": len(duplicates),
             "mtl_references_without_file": counts["missing_files"],
+            # licences (as the Debian copyright files name them) of the game files left out by licence
+            "licence_left_out": {k: dict(sorted(v.items())) for k, v in sorted(counts["licence_left_out"].items())},
+            # normal/specular/gloss/height/glow maps of the game archives, not counted as images above
+            "game_maps_not_colour_images": counts["game_maps"],
         },
         "excluded_per_source": {k: counts["by_source"][k] for k in sorted(counts["by_source"])},
         "ambientcg_sheets": counts["sheets"],
         "thresholds": {"flat_border": FLAT_BORDER, "uniform_border": UNIFORM_BORDER, "seam_max": SEAM_MAX,
                        "seam_max_tiled": SEAM_MAX_TILED, "tiled_uv_span": TILED_UV_SPAN, "patchy_max_de": PATCHY_MAX,
-                       "min_side_px": MIN_SIDE, "max_aspect": MAX_ASPECT, "duplicate_mean_de": DUPLICATE_DE},
+                       "min_side_px": MIN_SIDE, "max_aspect": MAX_ASPECT, "duplicate_mean_de": DUPLICATE_DE,
+                       "recolour_max": RECOLOUR_MAX},
         "duplicates": duplicates,
+        "recolours": recolours,
         "size_mb": folder_size_mb(out),
     }
     report_path.parent.mkdir(parents=True, exist_ok=True)
@@ -603,10 +871,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=ROOT / "database/textures")
     p.add_argument("--report", type=Path, default=ROOT / "reports/textures.json")
     p.add_argument("--ambientcg", type=Path, default=AMBIENTCG_DIR, help="folder of the contact sheets")
+    p.add_argument("--ufoai", type=Path, default=ROOT / ".cache/ufoai", help="cache of tools/fetch_ufoai_textures.sh")
+    p.add_argument("--nexuiz", type=Path, default=ROOT / ".cache/nexuiz",
+                   help="cache of tools/fetch_nexuiz_textures.sh")
+    p.add_argument("--openarena", type=Path, default=ROOT / ".cache/openarena",
+                   help="cache of tools/fetch_openarena_textures.sh")
     args = p.parse_args(argv)
     if not (args.sh3d / "catalogs").is_dir():
         raise SystemExit(f"no Sweet Home 3D cache at {args.sh3d}; run tools/fetch_sweethome3d.sh first")
-    r = build(args.sh3d, args.out, args.report, args.ambientcg)
+    caches = {UFOAI.origin: args.ufoai, NEXUIZ.origin: args.nexuiz, OPENARENA.origin: args.openarena}
+    for source in GAME_SOURCES:
+        if not (caches[source.origin] / source.archive).is_file():
+            raise SystemExit(f"no {source.origin} cache at {caches[source.origin]}; run "
+                             f"tools/fetch_{source.id_prefix}_textures.sh first")
+    r = build(args.sh3d, args.out, args.report, args.ambientcg, caches)
     lib = TextureLibrary.load(args.out)   # what the extension will read
     print(f"{r['swatches']} swatches in {args.out} ({r['size_mb']} MB) in {r['seconds']} s")
     print("  per source:   " + ", ".join(f"{k} {v}" for k, v in r["per_source"].items()))

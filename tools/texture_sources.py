@@ -77,6 +77,7 @@ DARK = 100         # label glyphs are black: more than 100 levels below white
 LABEL_MAX_H = 24   # a run of rows shorter than this is a line of asset names, not swatches
 EDGE_FADE = 0.5    # an edge line this much paler than the swatch is WebP halo or a soft border
 MAX_TRIM = 8
+HALO_MARGIN = 3.0  # an edge line paler than every inner line by this many levels is halo (see _trim_halo)
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,31 @@ def _trim_fade(d: np.ndarray, box: tuple[int, int, int, int]) -> tuple[int, int,
     return y0 + cut[0], y1 - cut[1], x0 + cut[2], x1 - cut[3]
 
 
+def _trim_halo(d: np.ndarray, box: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
+    """Shrink a box while an outer line is paler than every line of its interior.
+
+    `_trim_fade` only catches lines at least twice as pale as the middle; the
+    WebP sheets also bleed the white gutter 1-4 px into the swatch more
+    faintly (measured on the 984 crops of the interior sheets: in 465 an outer
+    line was paler than every inner line, Bamboo001 by 16-24 levels on each
+    side, while the next line in sat among the inner ones). A line of the
+    material itself (a grout or mortar line, a gingham check) recurs inside,
+    so it is not paler than all of them and stays.
+    """
+    y0, y1, x0, x1 = box
+    c = d[y0:y1, x0:x1]
+    if min(c.shape) <= 2 * MAX_TRIM + 4:
+        return box
+    rows, cols = c.mean(axis=1), c.mean(axis=0)
+    sides = (rows, rows[::-1], cols, cols[::-1])     # top, bottom, left, right
+    cut = [0, 0, 0, 0]
+    for side, lines in enumerate(sides):
+        palest_inside = float(lines[MAX_TRIM:-MAX_TRIM].min())
+        while cut[side] < MAX_TRIM and lines[cut[side]] < palest_inside - HALO_MARGIN:
+            cut[side] += 1
+    return y0 + cut[0], y1 - cut[1], x0 + cut[2], x1 - cut[3]
+
+
 def _label_top(dark: np.ndarray) -> int:
     """First row of the asset name at the bottom of a cell (rows holding black glyph pixels)."""
     k = len(dark) - 1
@@ -140,7 +166,7 @@ def split_contact_sheet(rgb: np.ndarray) -> SheetLayout:
     names) joins the row above it. In each row the names are found from the
     bottom (lines with black glyphs) and left out; above them, columns that are
     white from top to bottom are gutters, and in each cell the swatch is the
-    run of non-white rows, trimmed of halo.
+    run of non-white rows, trimmed of halo (`_trim_fade`, `_trim_halo`).
     """
     d = _paleness_gap(rgb)
     ink = d >= INK
@@ -164,7 +190,7 @@ def split_contact_sheet(rgb: np.ndarray) -> SheetLayout:
             if not filled:
                 continue
             box = (by0 + filled[0][0], by0 + filled[-1][1], x0, x1)
-            cells.append(_trim_fade(d, box))
+            cells.append(_trim_halo(d, _trim_fade(d, box)))
         rows.append(cells)
         names = d[by0 + top:by1]
         labels.append(len(runs(names.max(axis=0) > DARK, merge_gap=10)))

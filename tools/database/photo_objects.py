@@ -14,7 +14,9 @@ polygon for COCO) and its parts; what comes out:
                       the whole palette, and the scene it belongs to
   scene_records.json  one record per room photo with two or more objects: the
                       co-occurrence data of the recommender's pairwise term
-  review/*.png        contact sheets (photo | mask | parts) to check by eye
+  review/*.png        contact sheets (photo | object, room magenta | parts) to check by eye: a fixed
+                      sample, then every skipped object whose mask was found
+  summary.json        counts per dataset, category, number of parts and skip reason
   cache/              one JSON per photo, keyed by the photo's bytes and the code
 
 The photos stay where they are: only their paths (relative to --photos) and
@@ -196,14 +198,31 @@ def targets(job: Job, image: np.ndarray) -> list[tuple]:
 
 
 def process(job: Job, photos: Path) -> dict:
-    """The image objects and skips of one photo file (what the cache holds)."""
-    image = load_image(job.image)
+    """The image objects and skips of one photo file (what the cache holds).
+
+    Nothing in one photo stops the build: a file that cannot be read, a mask
+    that cannot be found and an unexpected error are all skips with a reason.
+    """
     objects, skips = [], []
-    for oid, category, mask, extra in targets(job, image):
+
+    def skip(oid, category, reason, message):
+        skips.append({"id": oid, "dataset": job.dataset, "category": category, "reason": reason, "message": message})
+
+    try:
+        image = load_image(job.image)
+        found = targets(job, image)
+    except Exception as err:  # a truncated or corrupt file, a broken label file
+        skip(f"photo-{job.dataset}-{job.stem}", job.meta[1] if job.meta else None, "unreadable",
+             f"{type(err).__name__}: {err}")
+        return {"objects": objects, "skips": skips}
+    for oid, category, mask, extra in found:
         try:
             data = photo_parts.analyse_object(image, mask=mask, seed=SEED)
         except PhotoObjectError as err:
-            skips.append({"id": oid, "dataset": job.dataset, "category": category, "reason": err.reason, "message": str(err)})
+            skip(oid, category, err.reason, str(err))
+            continue
+        except Exception as err:  # a bug shows in the log and the counts, and the other photos still build
+            skip(oid, category, "error", f"{type(err).__name__}: {err}")
             continue
         objects.append({
             "id": oid,
@@ -230,7 +249,10 @@ def write_json(path: Path, data) -> None:
 def run_job(job: Job, photos: Path, cache: Path, version: str) -> tuple:
     """(result, was cached) for one photo, reading or filling its cache file."""
     path = cache / job.dataset / f"{job.stem}.json"
-    key = cache_key(job, version)
+    try:
+        key = cache_key(job, version)
+    except OSError:  # a listed photo that is missing: skipped by process, and nothing cached
+        return process(job, photos), False
     if path.exists():
         try:
             cached = json.loads(path.read_text())
@@ -300,18 +322,20 @@ def _tile(rgb: np.ndarray) -> Image.Image:
     return canvas
 
 
+ROOM = np.array([255, 0, 255], dtype=np.uint8)  # magenta: no furniture is, so the mask's edge shows
+
+
 def review_row(image: np.ndarray, mask: np.ndarray, labels, caption: str) -> Image.Image:
-    """photo | mask (room dimmed) | parts in flat colours over a gray photo, with a caption."""
+    """photo | the object with the room magenta | parts in flat colours, with a caption."""
     img8 = np.round(image * 255).astype(np.uint8)
-    dim = np.where(mask[..., None], img8, (img8 * 0.25).astype(np.uint8))
-    gray = np.repeat(img8.mean(axis=2, keepdims=True), 3, axis=2).astype(np.uint8)
-    if labels is None:
-        parts = np.where(mask[..., None], np.uint8(128), gray // 3)
+    cut = np.where(mask[..., None], img8, ROOM)
+    if labels is None:  # a rejected mask has no parts
+        parts = np.repeat(np.where(mask, np.uint8(128), np.uint8(255))[..., None], 3, axis=2)
     else:
-        parts = np.where(labels[..., None] >= 0, PART_COLOURS[np.clip(labels, 0, 3)], gray // 3)
+        parts = np.where(labels[..., None] >= 0, PART_COLOURS[np.clip(labels, 0, 3)], np.uint8(255))
     row = Image.new("RGB", (3 * TILE, TILE + 14), (255, 255, 255))
-    for i, arr in enumerate((img8, dim, parts)):
-        row.paste(_tile(arr), (i * TILE, 0))
+    for i, arr in enumerate((img8, cut, parts)):
+        row.paste(_tile(arr.astype(np.uint8)), (i * TILE, 0))
     ImageDraw.Draw(row).text((2, TILE + 1), caption[:90], fill=(0, 0, 0))
     return row
 
@@ -325,13 +349,17 @@ def review_sample(jobs: list[Job], photos: Path, count: int, skipped_ids: set) -
         prefix = f"photo-{job.dataset}-{job.stem}"
         if i not in picked and not any(s.startswith(prefix) for s in skipped_ids):
             continue
-        image = load_image(job.image)
+        try:
+            image = load_image(job.image)
+        except Exception:  # unreadable: its skip is in the log already
+            continue
         for oid, category, mask, _ in targets(job, image):
             if i not in picked and oid not in skipped_ids:
                 continue
             try:
                 seg = photo_parts.segment_object(image, mask=mask, seed=SEED)
-                caption = f"{oid[6:]} {category} {int(seg.labels.max()) + 1} parts"
+                areas = np.bincount(seg.labels[seg.mask]) / seg.mask.sum()
+                caption = f"{oid[6:]} {category} parts " + "/".join(f"{a:.2f}" for a in areas)
                 ok_rows.append(review_row(seg.image, seg.mask, seg.labels, caption))
             except PhotoObjectError as err:
                 if err.mask is not None:
@@ -354,6 +382,53 @@ def write_review(out: Path, sheets: list[tuple], per_sheet: int = 16) -> int:
             sheet.save(out / f"{title}-{s // per_sheet + 1:02d}.png")
             written += 1
     return written
+
+
+# --- checking GrabCut against the COCO polygons ---------------------------------------------
+
+EVAL_MIN_SIDE = 40    # px; smaller boxes are rejected as too small anyway
+EVAL_MIN_FILL = 0.2   # polygons covering less of their box are mostly hidden behind something
+EVAL_PAD = 0.05       # the box grows by this share each way, like a crop cut around its object
+
+
+def eval_grabcut(photos: Path) -> dict:
+    """Precision, recall and IoU of GrabCut masks in COCO furniture boxes against their polygons.
+
+    The COCO polygons are the only true masks among the photos; a box cut
+    around each one plays the part of an IKEA crop. "whole box" is the mask
+    that takes the entire crop, the baseline GrabCut has to beat on precision.
+    """
+    scores, whole, skipped = [], [], Counter()
+    for job in find_jobs(photos):
+        if job.dataset != "coco":
+            continue
+        image = load_image(job.image)
+        h, w = image.shape[:2]
+        for oid, category, truth, _ in targets(job, image):
+            x0, y0, x1, y1 = photo_parts.bbox_of(truth)
+            if min(x1 - x0, y1 - y0) < EVAL_MIN_SIDE or truth.sum() < EVAL_MIN_FILL * (x1 - x0) * (y1 - y0):
+                continue
+            px, py = int((x1 - x0) * EVAL_PAD), int((y1 - y0) * EVAL_PAD)
+            box = (max(0, x0 - px), max(0, y0 - py), min(w, x1 + px), min(h, y1 + py))
+            crop_truth = truth[box[1]:box[3], box[0]:box[2]]
+            whole.append(crop_truth.mean())
+            try:
+                seg = photo_parts.segment_object(image, box=box, seed=SEED)
+            except PhotoObjectError as err:
+                skipped[err.reason] += 1
+                scores.append((0.0, 0.0, 0.0))
+                continue
+            t = photo_parts.resize_area(crop_truth.astype(np.float64), seg.mask.shape) >= 0.5
+            both = (t & seg.mask).sum()
+            scores.append((both / seg.mask.sum(), both / max(t.sum(), 1), both / max((t | seg.mask).sum(), 1)))
+    s = np.array(scores)
+    return {
+        "objects": len(scores),
+        "grabcut": {"precision": round(float(s[:, 0].mean()), 3), "recall": round(float(s[:, 1].mean()), 3),
+                    "iou": round(float(s[:, 2].mean()), 3), "rejected": dict(skipped)},
+        "whole_box": {"precision": round(float(np.mean(whole)), 3), "recall": 1.0,
+                      "iou": round(float(np.mean(whole)), 3)},
+    }
 
 
 # --- main ----------------------------------------------------------------------------------------
@@ -421,8 +496,16 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help=f"only {QUICK_PHOTOS} IKEA and a few COCO photos")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
     parser.add_argument("--review", type=int, default=48, help="photos sampled for the review sheets (0: none)")
+    parser.add_argument("--eval-grabcut", action="store_true",
+                        help="only score GrabCut masks in COCO boxes against the polygons")
     args = parser.parse_args(argv)
+    if args.eval_grabcut:
+        result = eval_grabcut(args.photos.resolve())
+        write_json(args.out / "grabcut_eval.json", result)
+        print(json.dumps(result, indent=1))
+        return 0
     summary = build(args.photos.resolve(), args.out, args.quick, max(1, args.jobs), args.review)
+    write_json(args.out / "summary.json", summary)
     print(json.dumps(summary, indent=1))
     return 0
 
