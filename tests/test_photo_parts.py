@@ -138,6 +138,21 @@ def test_grabcut_in_a_box_agrees_with_the_coco_polygon(stem, line):
     assert precision > 0.75 and recall > 0.75
 
 
+@needs_photos
+@needs_cv2
+def test_grabcut_seeding_beats_the_whole_box_over_all_coco_boxes():
+    # The seeding (core certain, strip room only where its colour is not the
+    # core's) against the alternatives it replaced: the strip all room had
+    # recall 0.45, a plain rectangle 0.10. Takes about half a minute.
+    sys.path.insert(0, str(ROOT / "tools" / "database"))
+    import photo_objects
+
+    result = photo_objects.eval_grabcut(PHOTOS)
+    assert result["objects"] >= 30
+    assert result["grabcut"]["precision"] > result["whole_box"]["precision"] + 0.08
+    assert result["grabcut"]["recall"] > 0.6
+
+
 @needs_cv2
 def test_grabcut_is_deterministic():
     rng = np.random.default_rng(2)
