@@ -34,13 +34,13 @@ sh3d:
 	tools/fetch_sweethome3d.sh $(SH3D)
 
 ufoai:
-	tools/fetch_ufoai_textures.sh $(UFOAI)
+	tools/fetch_game_textures.sh ufoai-textures usr/share/games/ufoai/base/0textures.pk3 $(UFOAI)
 
 nexuiz:
-	tools/fetch_nexuiz_textures.sh $(NEXUIZ)
+	tools/fetch_game_textures.sh nexuiz-textures usr/share/games/nexuiz/data/textures.pk3 $(NEXUIZ)
 
 openarena:
-	tools/fetch_openarena_textures.sh $(OPENARENA)
+	tools/fetch_game_textures.sh openarena-081-textures usr/share/games/openarena/baseoa/pak4-textures.pk3 $(OPENARENA)
 
 textures: setup sh3d ufoai nexuiz openarena
 	$(PY) tools/build_textures.py --sh3d $(SH3D) --ufoai $(UFOAI) --nexuiz $(NEXUIZ) --openarena $(OPENARENA) \

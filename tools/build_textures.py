@@ -12,7 +12,7 @@ Sources (tools/texture_sources.py reads them):
      floor/wall textures catalog. An image is kept when its names give a
      material category and it is a tileable material rather than an image
      baked for one model's UV layout (`baked_reasons`).
-  3. Game map textures from Debian packages (tools/fetch_<game>_textures.sh
+  3. Game map textures from Debian packages (tools/fetch_game_textures.sh
      fill the caches; tools/texture_sources_games.py reads them): UFO: Alien
      Invasion, Nexuiz and OpenArena 0.8.1, each file with its licence from the
      package's copyright file. A file is kept when its licence may ship in this
@@ -497,7 +497,7 @@ UFOAI = GameSource(
         "of its entry in the package's copyright file (`usr/share/doc/ufoai-textures/copyright`), which",
         "lists the authors per group of files under one licence, not per file. Changes: downscaled and",
         "re-encoded as JPEG. The full-size originals, the preferred form for modification, are in that",
-        "package (tools/fetch_ufoai_textures.sh fetches it) and in the game's source repository.",
+        "package (tools/fetch_game_textures.sh fetches it) and in the game's source repository.",
     ))
 NEXUIZ = GameSource(
     origin="Nexuiz", id_prefix="nexuiz", package="nexuiz-textures", archive=games.NEXUIZ_PK3,
@@ -511,7 +511,7 @@ NEXUIZ = GameSource(
         "Lee Vermeulen <lvermeulen@shaw.ca>, free software under the GNU General Public License version",
         "2 or (at your option) any later version; it names no other authors. Changes: downscaled and",
         "re-encoded as JPEG. The full-size originals, the preferred form for modification, are in that",
-        "package (tools/fetch_nexuiz_textures.sh fetches it).",
+        "package (tools/fetch_game_textures.sh fetches it).",
     ))
 OPENARENA = GameSource(
     origin="OpenArena", id_prefix="openarena", package="openarena-081-textures", archive=games.OPENARENA_PK3,
@@ -525,7 +525,7 @@ OPENARENA = GameSource(
         "GNU General Public License version 2 or later and names the authors below for the whole",
         "package (the game's CREDITS name who made which set). Changes: downscaled and re-encoded as",
         "JPEG. The full-size originals, the preferred form for modification, are in that package",
-        "(tools/fetch_openarena_textures.sh fetches it).",
+        "(tools/fetch_game_textures.sh fetches it).",
     ))
 GAME_SOURCES = (UFOAI, NEXUIZ, OPENARENA)
 GAME_ORIGINS = tuple(g.origin for g in GAME_SOURCES)
@@ -871,11 +871,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=ROOT / "database/textures")
     p.add_argument("--report", type=Path, default=ROOT / "reports/textures.json")
     p.add_argument("--ambientcg", type=Path, default=AMBIENTCG_DIR, help="folder of the contact sheets")
-    p.add_argument("--ufoai", type=Path, default=ROOT / ".cache/ufoai", help="cache of tools/fetch_ufoai_textures.sh")
+    p.add_argument("--ufoai", type=Path, default=ROOT / ".cache/ufoai", help="cache of tools/fetch_game_textures.sh")
     p.add_argument("--nexuiz", type=Path, default=ROOT / ".cache/nexuiz",
-                   help="cache of tools/fetch_nexuiz_textures.sh")
+                   help="cache of tools/fetch_game_textures.sh")
     p.add_argument("--openarena", type=Path, default=ROOT / ".cache/openarena",
-                   help="cache of tools/fetch_openarena_textures.sh")
+                   help="cache of tools/fetch_game_textures.sh")
     args = p.parse_args(argv)
     if not (args.sh3d / "catalogs").is_dir():
         raise SystemExit(f"no Sweet Home 3D cache at {args.sh3d}; run tools/fetch_sweethome3d.sh first")
@@ -883,7 +883,7 @@ def main(argv: list[str] | None = None) -> int:
     for source in GAME_SOURCES:
         if not (caches[source.origin] / source.archive).is_file():
             raise SystemExit(f"no {source.origin} cache at {caches[source.origin]}; run "
-                             f"tools/fetch_{source.id_prefix}_textures.sh first")
+                             "tools/fetch_game_textures.sh first (make textures does)")
     r = build(args.sh3d, args.out, args.report, args.ambientcg, caches)
     lib = TextureLibrary.load(args.out)   # what the extension will read
     print(f"{r['swatches']} swatches in {args.out} ({r['size_mb']} MB) in {r['seconds']} s")

@@ -50,6 +50,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tools"))
 import package  # noqa: E402
+from blender_output import quiet_stdout  # noqa: E402
 
 package.load()
 from furniture_colorizer.core import components as comp  # noqa: E402
@@ -1264,7 +1265,7 @@ class _Renderer:
         self.camera.data.clip_end = radius * 12
         self.camera.location = middle + view * radius * 4
         self.camera.rotation_euler = (middle - self.camera.location).to_track_quat("-Z", "Y").to_euler()
-        with _quiet():
+        with quiet_stdout():
             bpy.ops.render.render(write_still=True)
         for obj in objects:
             mesh = obj.data
@@ -1276,21 +1277,6 @@ class _Renderer:
         image = Image.open(self.path).convert("RGBA")
         image.load()
         return image
-
-
-class _quiet:
-    """Silence Blender's C-level stdout (a 'Saved: ...' line per render)."""
-
-    def __enter__(self):
-        sys.stdout.flush()
-        self.saved = os.dup(1)
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, 1)
-        os.close(devnull)
-
-    def __exit__(self, *exc):
-        os.dup2(self.saved, 1)
-        os.close(self.saved)
 
 
 # --- 5. the index ---------------------------------------------------------------------------------------------

@@ -39,6 +39,7 @@ from PIL import Image
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tools"))
 import package  # noqa: E402
+from blender_output import quiet_stdout  # noqa: E402
 
 package.load()
 from furniture_colorizer.core import obj as objreader  # noqa: E402
@@ -354,28 +355,12 @@ def render_to(bpy, path: Path) -> np.ndarray:
     """Render the scene camera to `path` (written atomically) and return the RGBA uint8 pixels."""
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
     bpy.context.scene.render.filepath = str(tmp)
-    with _quiet():
+    with quiet_stdout():
         bpy.ops.render.render(write_still=True)
     with Image.open(tmp) as im:
         pixels = np.asarray(im.convert("RGBA"))
     os.replace(tmp, path)
     return pixels
-
-
-class _quiet:
-    """Silence Blender's C-level stdout (a 'Saved: ...' line and progress per render)."""
-
-    def __enter__(self):
-        sys.stdout.flush()
-        self.saved = os.dup(1)
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, 1)
-        os.close(devnull)
-
-    def __exit__(self, *exc):
-        sys.stdout.flush()
-        os.dup2(self.saved, 1)
-        os.close(self.saved)
 
 
 # --- decoding and image objects ----------------------------------------------------------------------
