@@ -3,10 +3,9 @@
 from pathlib import Path
 
 from ..core.textures import TextureLibrary
+from .cache import load_cached
 
 BUNDLED = Path(__file__).resolve().parents[1] / "database" / "textures"
-
-_cache = {}
 
 
 def library_root(settings=None) -> Path:
@@ -20,12 +19,4 @@ def library_root(settings=None) -> Path:
 
 def get_library(settings=None) -> TextureLibrary:
     """The library, loaded once per folder and reloaded when its index changes on disk."""
-    root = library_root(settings)
-    index = root / "library.json"
-    stamp = index.stat().st_mtime_ns if index.is_file() else None
-    cached = _cache.get(root)
-    if cached and cached[0] == stamp:
-        return cached[1]
-    library = TextureLibrary.load(root)  # raises TextureLibraryError with a clear message
-    _cache[root] = (stamp, library)
-    return library
+    return load_cached(library_root(settings) / "library.json", TextureLibrary.load)

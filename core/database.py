@@ -32,13 +32,13 @@ from pathlib import Path
 
 from . import materials, roles
 from .errors import ColorizerError, PaletteError
+from .jsonfile import MAX_FILE_BYTES, read_versioned
 from .palette import Palette
 
 SCHEMA = "furniture_colorizer.database"
 SCHEMA_VERSION = 1
 SOURCES = ("render", "photo")
 SPLITS = ("train", "test", None)
-MAX_FILE_BYTES = 64 * 1024 * 1024  # far above any real index; refuses memory bombs
 
 
 class DatabaseError(ColorizerError):
@@ -222,18 +222,7 @@ class Database:
     @staticmethod
     def load(root: str | Path) -> "Database":
         root = Path(root)
-        manifest_path = root / "manifest.json"
-        if not manifest_path.is_file():
-            raise DatabaseError(f"no database at {root} (manifest.json is missing)")
-        try:
-            manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise DatabaseError(f"manifest.json is corrupt or truncated: {exc}") from None
-        if not isinstance(manifest, dict) or manifest.get("schema") != SCHEMA:
-            raise DatabaseError(f"{manifest_path} is not a Furniture Colorizer database manifest")
-        if manifest.get("schema_version") != SCHEMA_VERSION:
-            raise DatabaseError(f"the database has schema version {manifest.get('schema_version')}, "
-                                f"this extension reads version {SCHEMA_VERSION}")
+        manifest = read_versioned(root / "manifest.json", SCHEMA, SCHEMA_VERSION, DatabaseError, "database")
         files = manifest.get("files")
         if not isinstance(files, dict) or not all(isinstance(files.get(k), str)
                                                   for k in ("image_objects", "scene_records", "models")):

@@ -14,7 +14,6 @@ Only JSON is parsed; nothing in a library can execute code.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +21,7 @@ import numpy as np
 
 from . import materials
 from .errors import PaletteError, TextureLibraryError
+from .jsonfile import read_versioned
 from .palette import DEFAULT_SPACE, PALETTE_SIZE, Palette, palette_distances
 
 SCHEMA = "furniture_colorizer.textures"
@@ -63,18 +63,7 @@ class TextureLibrary:
     def load(root: str | Path) -> "TextureLibrary":
         root = Path(root)
         index = root / "library.json"
-        if not index.is_file():
-            raise TextureLibraryError(f"no texture library at {root} (library.json is missing)")
-        try:
-            data = json.loads(index.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise TextureLibraryError(f"the texture library index {index} is corrupt: {exc}") from None
-        if not isinstance(data, dict) or data.get("schema") != SCHEMA:
-            raise TextureLibraryError(f"{index} is not a texture library index")
-        if data.get("schema_version") != SCHEMA_VERSION:
-            raise TextureLibraryError(
-                f"{index} has schema version {data.get('schema_version')}, this extension reads {SCHEMA_VERSION}"
-            )
+        data = read_versioned(index, SCHEMA, SCHEMA_VERSION, TextureLibraryError, "texture library")
         swatches = []
         try:
             for entry in data["swatches"]:
@@ -93,7 +82,7 @@ class TextureLibrary:
                     )
                 )
         except (KeyError, TypeError, ValueError, PaletteError) as exc:
-            raise TextureLibraryError(f"the texture library index {index} is corrupt: {exc!r}") from None
+            raise TextureLibraryError(f"{index.name} of the texture library is corrupt: {exc!r}") from None
         return TextureLibrary(swatches, root)
 
     def categories(self) -> dict[str, int]:
