@@ -1,0 +1,311 @@
+"""How well core/photo_match.py finds which roles each part of a photo covers.
+
+    .venv/bin/python tools/eval_photo_match.py [--report reports/photo_match.json]
+
+Ground truth: the render image objects of the database. Each render's parts
+are groups of roles (one material each) with their area, layout and y_range
+(database/image_objects.json, and the renders' own file for y_range, the
+camera and which roles the render hides). For every render object with at
+least two parts the roles are stripped, the model's RoleStats are computed
+from its mesh with its ground-truth component roles (default photo views,
+not the render's camera), and match_photo_parts assigns roles to parts.
+
+Scored on the roles the render shows (a role whose part the render hides,
+or with no pixel in the render, cannot be placed from the image): the share of objects whose assignment is exactly
+right, and the share of the object's rendered area whose role went to the
+right part. Baseline in the same run: every role to the largest part.
+
+Weights and confidence scales are chosen on the TRAIN models' objects only
+(the grid below); the TEST models' objects are reported. The code's
+constants are what the test numbers use; the script says so if the train
+grid would now pick others.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import shlex
+import sys
+import time
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+import package  # noqa: E402
+
+package.load()
+from furniture_colorizer.core import photo_match as pm  # noqa: E402
+from furniture_colorizer.core import roles as role_vocab  # noqa: E402
+
+CACHE = ROOT / ".cache" / "fcol-database"
+# W_AREA stays 1: only the ratios matter
+GRID = {"area": (1.0,), "centroid": (0.0, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0),
+        "range": (0.0, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)}
+GRID_MATERIAL = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0)
+GRID_TEMPERATURE = (0.01, 0.02, 0.03, 0.05, 0.1, 0.2, 0.3, 0.5, 1.0)
+GRID_COST = (1.0, 2.0, 4.0, 8.0, 16.0, None)
+
+
+def load_model(models: Path, record: dict) -> dict:
+    with np.load(models / f"{record['id']}.npz", allow_pickle=False) as z:
+        arrays = {k: z[k] for k in ("vertices", "triangles", "tri_component", "component_role")}
+    # the material a role would be colourised as: its main designer material, as the renders grouped them
+    by_role = defaultdict(Counter)
+    for comp in record["components"]:
+        by_role[comp["role"]][comp["material"]] += comp["area"]
+    arrays["material_of_role"] = {
+        role: record["materials"][areas.most_common(1)[0][0]].get("material_category")
+        for role, areas in by_role.items()}
+    return arrays
+
+
+def stats_of(arrays: dict, category: str, view=pm.PHOTO_VIEWS) -> list:
+    return pm.role_stats(arrays["vertices"], arrays["triangles"], arrays["tri_component"],
+                         arrays["component_role"], role_vocab.category(category).roles, view)
+
+
+def case_of(obj: dict, render: dict, stats: list, materials: dict) -> dict:
+    """One object: its photo parts without roles, the truth, and the cost terms of every assignment."""
+    photo = [{"area": p["area"], "centroid_y": p["centroid_y"], "extent_y": p["extent_y"],
+              "y_range": render["parts"][i]["y_range"] if render else None,
+              "material_category": p["material_category"]} for i, p in enumerate(obj["parts"])]
+    plain = [{k: v for k, v in p.items() if k != "material_category"} for p in photo]
+    truth = {r: i for i, p in enumerate(obj["parts"]) for r in p["roles"]}
+    order, names, labels, terms, _ = pm.assignment_terms(plain, stats)
+    *_, terms_material, role_area = pm.assignment_terms(photo, stats, materials)
+    # the truth as canonical labels, and which stats roles are scored (shown in the render)
+    canonical = {int(j): k for k, j in enumerate(order)}
+    rendered = render.get("role_areas", {}) if render else {}
+    # a role listed in a part but with no pixel in the render (a shelf behind a door) is hidden too
+    shown = np.array([r in truth and (rendered.get(r, 0.0) > 0 or not rendered) for r in names])
+    want = np.array([canonical[truth[r]] if r in truth else -1 for r in names])
+    weight = np.array([rendered.get(r, 0.0) for r in names]) * shown
+    if weight.sum() <= 0:
+        weight = shown.astype(float)
+    correct = (labels == want[None, :]) | ~shown[None, :]
+    largest = int(np.argmax([p["area"] for p in obj["parts"]]))
+    return {
+        "id": obj["id"], "split": obj["split"], "category": obj["category"], "parts": len(obj["parts"]),
+        "labels": labels, "terms": terms, "terms_material": terms_material, "role_area": role_area,
+        "exact": correct.all(axis=1), "area_acc": (correct & shown[None, :]) @ weight / weight.sum(),
+        "baseline_area_acc": float(sum(weight[k] for k, r in enumerate(names)
+                                       if truth.get(r) == largest) / weight.sum()),
+        "stats": stats, "rendered": rendered, "render_parts": render["parts"] if render else None,
+    }
+
+
+def choose(cases: list, w: np.ndarray, key: str = "terms") -> np.ndarray:
+    return np.array([int(np.argmin(c[key] @ w)) for c in cases])
+
+
+def score(cases: list, picks: np.ndarray) -> dict:
+    if not cases:
+        return {"objects": 0}
+    exact = np.array([c["exact"][k] for c, k in zip(cases, picks)])
+    acc = np.array([c["area_acc"][k] for c, k in zip(cases, picks)])
+    return {"objects": len(cases), "exact": round(float(exact.mean()), 4),
+            "area_weighted_role_accuracy": round(float(acc.mean()), 4)}
+
+
+def weights_vector(w: dict) -> np.ndarray:
+    return np.array([w[k] for k in pm.TERMS])
+
+
+def tune_weights(train: list) -> tuple:
+    results = []
+    for a, c, r in itertools.product(GRID["area"], GRID["centroid"], GRID["range"]):
+        w = dict(pm.WEIGHTS, area=a, centroid=c, range=r, material=0.0)
+        s = score(train, choose(train, weights_vector(w)))
+        results.append(((s["exact"], s["area_weighted_role_accuracy"]), w))
+    best = max(results, key=lambda x: x[0])
+    materials = []
+    for m in GRID_MATERIAL:
+        w = dict(best[1], material=m)
+        s = score(train, choose(train, weights_vector(w), "terms_material"))
+        materials.append(((s["exact"], s["area_weighted_role_accuracy"]), m))
+    return best, max(materials, key=lambda x: x[0]), results
+
+
+def confidences(cases: list, w: np.ndarray, temperature: float, cost_scale: float, key="terms") -> np.ndarray:
+    out = []
+    for c in cases:
+        costs = c[key] @ w
+        out.append(pm.confidence_of(costs, c["labels"], c["role_area"], int(np.argmin(costs)),
+                                    temperature, cost_scale))
+    return np.array(out)
+
+
+def auc(conf: np.ndarray, right: np.ndarray) -> float | None:
+    """Chance that a right answer has a higher confidence than a wrong one (ties half)."""
+    pos, neg = conf[right], conf[~right]
+    if not len(pos) or not len(neg):
+        return None
+    return float((pos[:, None] > neg[None, :]).mean() + 0.5 * (pos[:, None] == neg[None, :]).mean())
+
+
+def tune_confidence(train: list, w: np.ndarray) -> dict:
+    """The temperature (and cost scale, None = off) whose confidence best ranks right above wrong (AUC)."""
+    picks = choose(train, w)
+    exact = np.array([c["exact"][k] for c, k in zip(train, picks)], dtype=bool)
+    grid = []
+    for t, s in itertools.product(GRID_TEMPERATURE, GRID_COST):
+        conf = confidences(train, w, t, s)
+        grid.append({"temperature": t, "cost_scale": s, "auc": round(auc(conf, exact), 4),
+                     "brier": round(float(np.mean((conf - exact) ** 2)), 4)})
+    best = max(grid, key=lambda g: g["auc"])
+    with_cost = max((g for g in grid if g["cost_scale"] is not None), key=lambda g: g["auc"])
+    return {"best": best, "best_with_cost_factor": with_cost}
+
+
+def confidence_report(cases: list, w: np.ndarray) -> dict:
+    picks = choose(cases, w)
+    exact = np.array([c["exact"][k] for c, k in zip(cases, picks)], dtype=float)
+    conf = confidences(cases, w, pm.CONFIDENCE_TEMPERATURE, pm.CONFIDENCE_COST)
+    auc_value = auc(conf, exact.astype(bool))
+    area_acc = np.array([c["area_acc"][k] for c, k in zip(cases, picks)])
+    median = float(np.median(conf))
+    high, low = conf > median, conf <= median
+    return {
+        "median_confidence": round(median, 4),
+        "exact_above_median": round(float(exact[high].mean()), 4) if high.any() else None,
+        "objects_above_median": int(high.sum()),
+        "exact_at_or_below_median": round(float(exact[low].mean()), 4) if low.any() else None,
+        "objects_at_or_below_median": int(low.sum()),
+        "area_accuracy_above_median": round(float(area_acc[high].mean()), 4) if high.any() else None,
+        "area_accuracy_at_or_below_median": round(float(area_acc[low].mean()), 4) if low.any() else None,
+        "auc": None if auc_value is None else round(auc_value, 4),
+        "brier": round(float(np.mean((conf - exact) ** 2)), 4),
+        "mean_confidence": round(float(conf.mean()), 4),
+        "exact": round(float(exact.mean()), 4),
+    }
+
+
+def fidelity(cases: list) -> dict:
+    """How close role_stats comes to what the renders show: area shares and single-role layouts."""
+    tv, centre, ranges = [], [], []
+    for c in cases:
+        est = {s.role: s.area for s in c["stats"]}
+        keys = set(est) | set(c["rendered"])
+        total = sum(c["rendered"].values()) or 1.0
+        tv.append(0.5 * sum(abs(est.get(r, 0.0) - c["rendered"].get(r, 0.0) / total) for r in keys))
+        by_role = {s.role: s for s in c["stats"]}
+        for part in c["render_parts"] or []:
+            if len(part["roles"]) == 1 and part["roles"][0] in by_role:
+                s = by_role[part["roles"][0]]
+                centre.append(abs(s.centroid_y - part["centroid_y"]))
+                ranges.append((abs(s.y_range[0] - part["y_range"][0]) + abs(s.y_range[1] - part["y_range"][1])) / 2)
+    return {"role_share_total_variation_mean": round(float(np.mean(tv)), 4),
+            "single_role_parts": len(centre),
+            "centroid_abs_error_mean": round(float(np.mean(centre)), 4) if centre else None,
+            "range_abs_error_mean": round(float(np.mean(ranges)), 4) if ranges else None}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--database", type=Path, default=ROOT / "database")
+    parser.add_argument("--renders", type=Path, default=CACHE / "renders" / "image_objects.json")
+    parser.add_argument("--models", type=Path, default=CACHE / "models")
+    parser.add_argument("--report", type=Path, default=ROOT / "reports" / "photo_match.json")
+    parser.add_argument("--no-camera", action="store_true", help="skip the render-camera comparison (faster)")
+    args = parser.parse_args(argv)
+    given = argv if argv is not None else sys.argv[1:]
+    command = " ".join([".venv/bin/python", "tools/eval_photo_match.py"] + [shlex.quote(a) for a in given])
+    started = time.time()
+
+    objects = json.loads((args.database / "image_objects.json").read_text())["image_objects"]
+    renders = {o["id"]: o for o in json.loads(args.renders.read_text())["objects"]}
+    index = {m["id"]: m for m in json.loads((args.models / "index.json").read_text())["models"]}
+    wanted = [o for o in objects if o["source"] == "render" and len(o["parts"]) >= 2]
+    missing_y_range = 0
+    models, stats_cache, cases, camera_cases = {}, {}, [], []
+    for obj in wanted:
+        name = obj["origin"]["model"]
+        if name not in models:
+            models[name] = load_model(args.models, index[name])
+            stats_cache[name] = stats_of(models[name], obj["category"])
+        render = renders.get(obj["id"])
+        if render is None or [p["roles"] for p in render["parts"]] != [p["roles"] for p in obj["parts"]]:
+            render, missing_y_range = None, missing_y_range + 1
+        materials = models[name]["material_of_role"]
+        cases.append(case_of(obj, render, stats_cache[name], materials))
+        if not args.no_camera and render is not None and obj["split"] == "test":
+            cam = render["camera"]
+            stats = stats_of(models[name], obj["category"], pm.view_direction(cam["azimuth"], cam["elevation"]))
+            camera_cases.append(case_of(obj, render, stats, materials))
+    train = [c for c in cases if c["split"] == "train"]
+    test = [c for c in cases if c["split"] == "test"]
+
+    (train_key, tuned), (material_key, tuned_material), _grid = tune_weights(train)
+    tuned_confidence = tune_confidence(train, weights_vector(dict(pm.WEIGHTS, material=0.0)))
+    code = weights_vector(pm.WEIGHTS)
+    no_material = weights_vector(dict(pm.WEIGHTS, material=0.0))
+    area_only = weights_vector(dict(pm.WEIGHTS, centroid=0.0, range=0.0, material=0.0))
+    layout_only = weights_vector(dict(pm.WEIGHTS, area=0.0, material=0.0))
+
+    def block(subset: list) -> dict:
+        return {
+            "objects": len(subset),
+            "by_parts": dict(sorted(Counter(str(c["parts"]) for c in subset).items())),
+            "photo_match": score(subset, choose(subset, no_material)),
+            "photo_match_with_materials": score(subset, choose(subset, code, "terms_material")),
+            "area_only": score(subset, choose(subset, area_only)),
+            "layout_only": score(subset, choose(subset, layout_only)),
+            "baseline_all_to_largest": {
+                "objects": len(subset), "exact": 0.0,  # every object here has >= 2 parts with roles
+                "area_weighted_role_accuracy": round(float(np.mean([c["baseline_area_acc"] for c in subset])), 4)},
+            "confidence": confidence_report(subset, no_material),
+            "role_stats_fidelity": fidelity(subset),
+            "mean_alternatives": round(float(np.mean([len(c["labels"]) for c in subset])), 1),
+        }
+
+    report = {
+        "command": command,
+        "method": "core/photo_match.py: role_stats (point z-buffer, views az +-35 el 20) + exhaustive assignment",
+        "scored": "render image objects with >= 2 parts; roles the render hides are not scored",
+        "weights_in_code": pm.WEIGHTS,
+        "confidence_in_code": {"temperature": pm.CONFIDENCE_TEMPERATURE, "cost_scale": pm.CONFIDENCE_COST},
+        "tuning_on_train": {
+            "best_weights_without_materials": tuned, "train_exact_and_area_acc": train_key,
+            "best_material_weight": tuned_material, "train_with_materials": material_key,
+            "confidence": tuned_confidence,
+        },
+        "objects_without_y_range": missing_y_range,
+        "train": block(train),
+        "test": block(test),
+        "seconds": None,
+    }
+    if camera_cases:
+        report["test"]["photo_match_render_camera"] = score(camera_cases, choose(camera_cases, no_material))
+        report["test"]["role_stats_fidelity_render_camera"] = fidelity(camera_cases)
+    stale = [k for k in ("centroid", "range") if tuned[k] != pm.WEIGHTS[k]]
+    best_conf = tuned_confidence["best"]
+    if stale or tuned_material != pm.WEIGHTS["material"] or (best_conf["temperature"], best_conf["cost_scale"]) != (
+            pm.CONFIDENCE_TEMPERATURE, pm.CONFIDENCE_COST):
+        report["note"] = "the train grid now picks other constants than the code's (tuning_on_train)"
+    report["seconds"] = round(time.time() - started, 1)
+
+    args.report.parent.mkdir(parents=True, exist_ok=True)
+    args.report.write_text(json.dumps(report, indent=2) + "\n")
+    t = report["test"]
+    print(f"test objects: {t['objects']} ({t['by_parts']} by parts), train {report['train']['objects']}")
+    for name in ("photo_match", "photo_match_with_materials", "area_only", "layout_only", "baseline_all_to_largest",
+                 "photo_match_render_camera"):
+        if name in t:
+            print(f"  {name:28s} exact {t[name]['exact']:.3f}   area-weighted roles "
+                  f"{t[name]['area_weighted_role_accuracy']:.3f}")
+    print(f"  confidence: {t['confidence']}")
+    print(f"  role_stats fidelity: {t['role_stats_fidelity']}")
+    print(f"train tuning: {report['tuning_on_train']}")
+    if "note" in report:
+        print("NOTE:", report["note"])
+    print(f"wrote {args.report} in {report['seconds']} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
