@@ -10,7 +10,7 @@ NEXUIZ := .cache/nexuiz
 OPENARENA := .cache/openarena
 BLENDER_EXT := $(VENV)/lib/python3.11/site-packages/bpy/5.0/scripts/addons_core/bl_pkg/cli/blender_ext.py
 
-.PHONY: setup test demo bench textures sh3d ufoai nexuiz openarena database zip clean
+.PHONY: setup test demo bench textures sh3d ufoai nexuiz openarena database models segmentation eval-seg zip clean
 
 setup: $(STAMP)
 
@@ -26,7 +26,7 @@ test: setup
 demo: setup
 	$(PY) tools/demo.py --out out/demo.png
 
-bench: setup
+bench: setup models
 	$(PY) tools/bench.py --out reports/bench.json
 
 # Rebuilds the texture library in database/textures from the real swatches.
@@ -50,6 +50,20 @@ textures: setup sh3d ufoai nexuiz openarena
 # shipped one in database/) and writes reports/database.json.
 database: setup sh3d
 	$(PY) tools/build_database.py --sh3d $(SH3D)
+
+# The labelled model library (.cache/fcol-database/models), from the Sweet Home
+# 3D package; a rerun only redoes what changed.
+models: setup sh3d
+	$(PY) tools/database/model_library.py --sh3d $(SH3D)
+
+# Trains the shipped segmentation classifiers (database/segmentation) on the
+# training models.
+segmentation: models
+	$(PY) tools/train_segmentation.py --out database/segmentation
+
+# Trains on the training models, scores the held-out ones: reports/segmentation.{json,svg}.
+eval-seg: models
+	$(PY) tools/eval_segmentation.py
 
 zip: setup
 	mkdir -p dist

@@ -55,3 +55,10 @@ def polygon_components(
     renumber = np.empty(raw.max() + 1, dtype=np.int64)
     renumber[raw[np.sort(first)]] = np.arange(len(first))
     return renumber[raw]
+
+
+def triangle_components(vertices: np.ndarray, triangles: np.ndarray, tolerance: float = WELD_TOLERANCE) -> np.ndarray:
+    """Component id per triangle of a triangle mesh, as `polygon_components` numbers them."""
+    triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    n = len(triangles)
+    return polygon_components(vertices, triangles.reshape(-1), np.arange(n) * 3, np.full(n, 3), tolerance)

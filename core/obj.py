@@ -45,6 +45,8 @@ class ObjMesh:
     # an index into them, -1 where the corner names none (or a bad one).
     texcoords: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.float64))
     tri_texcoords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
+    tri_face: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # (F,) the file's face, in order
+    n_faces: int = 0  # faces ("f" lines) in the file, including ones that made no triangle
 
     @property
     def material_names(self) -> list:
@@ -198,6 +200,8 @@ def parse_obj(text: str, materials: dict | None = None) -> ObjMesh:
         n_texcoords=len(texcoord_lines),
         texcoords=_parse_vertices(texcoord_lines, columns=2),
         tri_texcoords=tri_texcoords,
+        tri_face=np.asarray(face_of_triangle, dtype=np.int64),
+        n_faces=len(face_texts),
     )
 
 

@@ -1,11 +1,17 @@
 """Benchmarks that print numbers and write reports/bench.json (not timed tests).
 
-    .venv/bin/python tools/bench.py [--out reports/bench.json] [--repeats 30]
+    .venv/bin/python tools/bench.py [--out reports/bench.json] [--repeats 30] [--only palette,segment]
 
 palette_512_ms: median time of one palette of a 512x512 region of a real room
 photo (COCO), the shipped extraction (K-means K=50 over a seeded pixel sample).
 Beside it, in the same process, the baseline of K-means over every pixel, the
 ratio between the two, and how far the sampled palette lies from the full one.
+
+segment_cold_s / segment_cached_s, keyed by face count: segmenting a real
+model of the library (the one nearest 2,000 and 20,000 triangles; 200,000 is
+the largest models side by side) with the shipped classifiers: cold extracts
+the features, cached finds them by the mesh's hash. Beside them, the exact
+cost the sampling avoids: the same features on every face of the 2k model.
 """
 
 import argparse
@@ -72,14 +78,85 @@ def bench_palette(repeats):
     }
 
 
+def _library_meshes():
+    """(vertices, triangles, tri_component) of real models of about 2k, 20k and 200k triangles."""
+    folder = ROOT / ".cache" / "fcol-database" / "models"
+    index = json.loads((folder / "index.json").read_text())["models"]
+    sizes = {m["id"]: m["n_triangles"] for m in index}
+
+    def load(model_id):
+        with np.load(folder / f"{model_id}.npz", allow_pickle=False) as a:
+            return a["vertices"].astype(np.float64), a["triangles"].astype(np.int64), a["tri_component"]
+
+    out = {}
+    for target in (2000, 20000):
+        out[str(target)] = load(min(sizes, key=lambda i: abs(sizes[i] - target)))
+    parts, total = [], 0
+    for model_id in sorted(sizes, key=sizes.get, reverse=True):
+        if total >= 200000:
+            break
+        parts.append(load(model_id))
+        total += sizes[model_id]
+    vertices, triangles, components, offset, shift = [], [], [], 0, 0
+    for k, (v, t, c) in enumerate(parts):
+        vertices.append(v + [3.0 * k, 0, 0])
+        triangles.append(t + offset)
+        components.append(c + shift)
+        offset += len(v)
+        shift += int(c.max()) + 1
+    out["200000"] = (np.vstack(vertices), np.vstack(triangles), np.concatenate(components))
+    return out
+
+
+def bench_segment(repeats):
+    from furniture_colorizer.core import mesh_features, segmentation
+
+    classifiers = segmentation.ClassifierSet.load(ROOT / "database" / "segmentation")
+    cold, cached, sizes = {}, {}, {}
+    for key, (vertices, triangles, components) in _library_meshes().items():
+        sizes[key] = len(triangles)
+        runs = []
+        for _ in range(3):
+            cache = segmentation.FeatureCache(capacity=4)
+            start = time.perf_counter()
+            segmentation.segment(vertices, triangles, "chair", classifiers, cache=cache)
+            runs.append(time.perf_counter() - start)
+        cold[key] = round(statistics.median(runs), 4)
+        runs = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            segmentation.segment(vertices, triangles, "chair", classifiers, cache=cache)
+            runs.append(time.perf_counter() - start)
+        cached[key] = round(statistics.median(runs), 4)
+    vertices, triangles, components = _library_meshes()["2000"]
+    n = len(triangles)
+    every = mesh_features.FaceSample(np.arange(n), np.ones(n), components.astype(np.int64))
+    start = time.perf_counter()
+    mesh_features.local_features(vertices, triangles, every)
+    exact = time.perf_counter() - start
+    return {
+        "segment_cold_s": cold,
+        "segment_cached_s": cached,
+        "segment_triangles": sizes,
+        "segment_every_face_2000_s": round(exact, 4),
+        "segment_cold_vs_every_face_2000": round(exact / cold["2000"], 2),
+    }
+
+
+BENCHES = {"palette": bench_palette, "segment": bench_segment}
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=str(ROOT / "reports" / "bench.json"))
     parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ", ".join(BENCHES))
     args = parser.parse_args(argv)
     out = Path(args.out)
     report = json.loads(out.read_text()) if out.is_file() else {}
-    results = bench_palette(args.repeats)
+    results = {}
+    for name in args.only.split(","):
+        results.update(BENCHES[name](args.repeats))
     report.update(results)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")

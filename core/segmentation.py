@@ -1,0 +1,380 @@
+"""Image-guided segmentation: a part role for every component of a furniture mesh.
+
+The paper's vote (equation 1): a component P takes the label l maximising
+
+    P(P, l) = sum_i area(m_i) J_l(m_i) / Z  +  lambda * J_g(P)
+
+where J_l is the per-face (local) classifier, J_g the per-component (global)
+one and Z the component's area. Faces are sampled (core/mesh_features.py), so
+the sum runs over the samples, each weighted by the area it stands for.
+
+One classifier per category labels components with the category's part roles
+(core/roles.py). An image object's parts are groups of roles, so the same
+classifier serves every image segmentation: a part's score is the sum of its
+roles' probabilities, and a bed segments into bed | bedclothes for one image
+and bed | bedclothes | pillows for another.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import components, mesh_features, roles
+from .errors import ColorizerError
+from .jointboost import JointBoost
+from .jsonfile import read_versioned
+
+DEFAULT_LAMBDA = 0.4
+VARIANTS = ("local", "global", "local+global", "local+global+context")
+FEATURE_VERSION = 1
+SAMPLE_BUDGET = 2000
+SCHEMA = "furniture_colorizer.segmentation"
+SCHEMA_VERSION = 1
+INDEX = "classifiers.json"
+
+
+class SegmentationError(ColorizerError):
+    """A mesh that cannot be segmented, or classifiers that cannot be used."""
+
+
+@functools.lru_cache(maxsize=1)
+def feature_digest() -> str:
+    """The feature columns and the code computing them: classifiers and caches of other features are refused."""
+    names = mesh_features.LOCAL_FEATURE_NAMES + mesh_features.GLOBAL_FEATURE_NAMES + mesh_features.CONTEXT_FEATURE_NAMES
+    digest = hashlib.blake2b("|".join(names).encode(), digest_size=8)
+    digest.update(Path(mesh_features.__file__).read_bytes().replace(b"\r\n", b"\n"))
+    return digest.hexdigest() + f"-v{FEATURE_VERSION}"
+
+
+# ---------------------------------------------------------------- features
+
+@dataclass(frozen=True)
+class MeshFeatures:
+    key: str
+    tri_component: np.ndarray   # (F,)
+    component_area: np.ndarray  # (C,)
+    sample: mesh_features.FaceSample
+    local: np.ndarray           # (S, D_local)
+    global_: np.ndarray         # (C, D_global)
+    context: np.ndarray         # (C, D_context)
+
+    @property
+    def n_components(self) -> int:
+        return len(self.component_area)
+
+    def to_arrays(self) -> dict:
+        return {"tri_component": self.tri_component, "component_area": self.component_area,
+                "sample_faces": self.sample.faces, "sample_weights": self.sample.weights,
+                "sample_component": self.sample.component, "local": self.local,
+                "global": self.global_, "context": self.context}
+
+    @classmethod
+    def from_arrays(cls, key: str, a) -> "MeshFeatures":
+        sample = mesh_features.FaceSample(a["sample_faces"], a["sample_weights"], a["sample_component"])
+        return cls(key, a["tri_component"], a["component_area"], sample, a["local"], a["global"], a["context"])
+
+
+def clean_mesh(vertices, triangles) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles as arrays, or a SegmentationError saying what is wrong."""
+    vertices = np.asarray(vertices, dtype=np.float64)
+    triangles = np.asarray(triangles)
+    if vertices.ndim != 2 or vertices.shape[1] != 3 or len(vertices) == 0:
+        raise SegmentationError("the mesh has no vertices")
+    if triangles.ndim != 2 or triangles.shape[1] != 3 or len(triangles) == 0:
+        raise SegmentationError("the mesh has no faces")
+    if not np.issubdtype(triangles.dtype, np.integer):
+        raise SegmentationError("face indices must be integers")
+    triangles = triangles.astype(np.int64)
+    if triangles.min() < 0 or triangles.max() >= len(vertices):
+        raise SegmentationError("the mesh has faces that refer to missing vertices")
+    if not np.isfinite(vertices).all():
+        raise SegmentationError("the mesh has vertices at infinite or undefined positions")
+    corners = vertices[triangles]
+    if not np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]).any():
+        raise SegmentationError("every face of the mesh has zero area")
+    return vertices, triangles
+
+
+def mesh_key(vertices, triangles, seed: int = 0) -> str:
+    """Identifies a mesh's geometry (and the sampling seed) for the feature cache."""
+    digest = hashlib.blake2b(digest_size=16)
+    digest.update(f"{feature_digest()}|{seed}|{len(vertices)}|{len(triangles)}".encode())
+    digest.update(np.ascontiguousarray(vertices, dtype=np.float32).tobytes())
+    digest.update(np.ascontiguousarray(triangles, dtype=np.int32).tobytes())
+    return digest.hexdigest()
+
+
+def extract_features(vertices, triangles, tri_component=None, seed: int = 0,
+                     budget: int = SAMPLE_BUDGET) -> MeshFeatures:
+    vertices, triangles = clean_mesh(vertices, triangles)
+    if tri_component is None:
+        tri_component = components.triangle_components(vertices, triangles)
+    tri_component = np.asarray(tri_component, dtype=np.int64)
+    if tri_component.shape != (len(triangles),):
+        raise SegmentationError("the component list does not match the faces")
+    n = int(tri_component.max()) + 1
+    corners = vertices[triangles]
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    sample = mesh_features.sample_faces(vertices, triangles, tri_component, n, budget=budget, seed=seed)
+    local = mesh_features.local_features(vertices, triangles, sample, seed=seed)
+    return MeshFeatures(
+        key=mesh_key(vertices, triangles, seed),
+        tri_component=tri_component,
+        component_area=np.bincount(tri_component, weights=area, minlength=n),
+        sample=sample,
+        local=local,
+        global_=mesh_features.global_features(local, sample, n),
+        context=mesh_features.context_features(vertices, triangles, tri_component, n),
+    )
+
+
+class FeatureCache:
+    """Features by mesh key: in memory (a few recent meshes) and optionally in a folder of NPZ files."""
+
+    def __init__(self, folder: str | Path | None = None, capacity: int = 32):
+        self.folder = Path(folder) if folder else None
+        self.capacity = capacity
+        self._memory: OrderedDict[str, MeshFeatures] = OrderedDict()
+
+    def get(self, vertices, triangles, tri_component=None, seed: int = 0) -> MeshFeatures:
+        vertices, triangles = clean_mesh(vertices, triangles)
+        key = mesh_key(vertices, triangles, seed)
+        features = self._memory.get(key) or self._read(key)
+        if features is None:
+            features = extract_features(vertices, triangles, tri_component, seed)
+            self._write(features)
+        self._memory[key] = features
+        self._memory.move_to_end(key)
+        while len(self._memory) > self.capacity:
+            self._memory.popitem(last=False)
+        return features
+
+    def _path(self, key: str) -> Path | None:
+        return self.folder / f"{key}.npz" if self.folder else None
+
+    def _read(self, key: str) -> MeshFeatures | None:
+        path = self._path(key)
+        if path is None or not path.is_file():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as arrays:
+                return MeshFeatures.from_arrays(key, {k: arrays[k] for k in arrays.files})
+        except (OSError, ValueError, KeyError):
+            return None  # a damaged cache entry is recomputed, never trusted
+
+    def _write(self, features: MeshFeatures) -> None:
+        path = self._path(features.key)
+        if path is None:
+            return
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            partial = path.with_suffix(".partial.npz")
+            np.savez(partial, **features.to_arrays())
+            partial.replace(path)
+        except OSError:
+            pass  # the cache is an optimisation: a read-only folder only costs time
+
+
+# ---------------------------------------------------------------- classifiers
+
+def local_inputs(features: MeshFeatures, context: bool) -> np.ndarray:
+    if not context:
+        return features.local
+    return np.hstack([features.local, features.context[features.sample.component]])
+
+
+def global_inputs(features: MeshFeatures, context: bool) -> np.ndarray:
+    """The paper's descriptors, and beyond them the component's mean local features (and its context)."""
+    columns = [features.global_, component_mean(features, features.local)]
+    return np.hstack(columns + [features.context] if context else columns)
+
+
+def component_mean(features: MeshFeatures, per_sample: np.ndarray) -> np.ndarray:
+    """Area-weighted mean of per-sample rows within each component (Z = the component's sampled area)."""
+    n, width = features.n_components, per_sample.shape[1]
+    w = features.sample.weights
+    total = np.zeros((n, width))
+    np.add.at(total, features.sample.component, per_sample * w[:, None])
+    z = np.bincount(features.sample.component, weights=w, minlength=n)
+    out = np.zeros((n, width))
+    sampled = z > 0
+    out[sampled] = total[sampled] / z[sampled, None]
+    return out
+
+
+@dataclass(frozen=True)
+class Classifier:
+    """The local and global JointBoost classifiers of one category (or of a family of categories)."""
+
+    name: str
+    roles: tuple
+    local: JointBoost
+    global_: JointBoost
+    lam: float = DEFAULT_LAMBDA
+    context: bool = False
+
+    def parts(self, features: MeshFeatures) -> tuple[np.ndarray, np.ndarray]:
+        """(local vote, global probability), each (C, roles): the two terms of equation 1."""
+        local = component_mean(features, self.local.predict_proba(local_inputs(features, self.context)))
+        glob = self.global_.predict_proba(global_inputs(features, self.context))
+        return local, glob
+
+    def role_scores(self, features: MeshFeatures, variant: str = "local+global", lam: float | None = None) -> np.ndarray:
+        local, glob = self.parts(features)
+        return combine(local, glob, variant, self.lam if lam is None else lam)
+
+    def to_arrays(self) -> dict:
+        return {**self.local.to_arrays("local_"), **self.global_.to_arrays("global_")}
+
+
+def combine(local: np.ndarray, glob: np.ndarray, variant: str, lam: float) -> np.ndarray:
+    if variant == "local":
+        return local
+    if variant == "global":
+        return glob
+    return local + lam * glob
+
+
+def part_scores(role_scores: np.ndarray, category_roles: tuple, parts) -> np.ndarray:
+    """(C, parts): each image part scores the sum of its roles' scores."""
+    membership = np.zeros((len(category_roles), len(parts)))
+    for j, part_roles in enumerate(parts):
+        for role in part_roles:
+            if role in category_roles:
+                membership[category_roles.index(role), j] = 1.0
+    if not membership.any(axis=0).all():
+        missing = [j for j in range(len(parts)) if not membership[:, j].any()]
+        raise SegmentationError(f"image part(s) {missing} name no role of this category")
+    return role_scores @ membership
+
+
+def save_classifiers(folder: str | Path, trained: dict, categories: dict, meta: dict) -> Path:
+    """Writes `trained` {name: Classifier} as NPZ files and the index mapping each category to one.
+
+    `categories` maps a category to (classifier name, note); the note says how it was trained.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    entries = {}
+    for name, clf in trained.items():
+        np.savez_compressed(folder / f"{name}.npz", **clf.to_arrays())
+        entries[name] = {"file": f"{name}.npz", "roles": list(clf.roles), "lambda": clf.lam, "context": clf.context}
+    index = {"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "features": feature_digest(),
+             "classifiers": entries,
+             "categories": {c: {"classifier": n, "note": note} for c, (n, note) in sorted(categories.items())},
+             **meta}
+    path = folder / INDEX
+    path.write_text(json.dumps(index, indent=1) + "\n", encoding="utf-8")
+    return path
+
+
+class ClassifierSet:
+    """The trained classifiers of a database, one per category (several categories may share one)."""
+
+    def __init__(self, classifiers: dict, categories: dict, meta: dict):
+        self.classifiers = classifiers
+        self.categories = categories  # category -> (classifier name, note)
+        self.meta = meta
+
+    @classmethod
+    def load(cls, folder: str | Path) -> "ClassifierSet":
+        folder = Path(folder)
+        index = read_versioned(folder / INDEX, SCHEMA, SCHEMA_VERSION, SegmentationError, "segmentation classifier set")
+        if index.get("features") != feature_digest():
+            raise SegmentationError("the segmentation classifiers were trained on other features; "
+                                    "rebuild them with `make segmentation`")
+        classifiers = {}
+        try:
+            for name, entry in index["classifiers"].items():
+                path = folder / Path(entry["file"]).name
+                with np.load(path, allow_pickle=False) as arrays:
+                    a = {k: arrays[k] for k in arrays.files}
+                classifiers[name] = Classifier(name, tuple(entry["roles"]), JointBoost.from_arrays(a, "local_"),
+                                               JointBoost.from_arrays(a, "global_"), float(entry["lambda"]),
+                                               bool(entry["context"]))
+            categories = {c: (e["classifier"], e.get("note", "")) for c, e in index["categories"].items()}
+        except (OSError, KeyError, TypeError, ValueError) as exc:
+            raise SegmentationError(f"the segmentation classifiers in {folder} are corrupt: {exc}") from None
+        for category, (name, _) in categories.items():
+            if name not in classifiers or classifiers[name].roles != roles.category(category).roles:
+                raise SegmentationError(f"the classifier for {category} does not match its roles")
+        meta = {k: v for k, v in index.items() if k not in ("classifiers", "categories")}
+        return cls(classifiers, categories, meta)
+
+    def for_category(self, category: str) -> Classifier | None:
+        entry = self.categories.get(category)
+        return self.classifiers[entry[0]] if entry else None
+
+
+# ---------------------------------------------------------------- segmenting
+
+@dataclass(frozen=True)
+class Segmentation:
+    roles: tuple
+    tri_component: np.ndarray    # (F,) component of each face
+    component_area: np.ndarray   # (C,)
+    role_scores: np.ndarray      # (C, roles) the vote of equation 1
+    component_role: np.ndarray   # (C,) index into roles
+    parts: tuple | None          # the image's parts (tuples of roles), when guided by an image
+    component_part: np.ndarray | None  # (C,) index into parts
+    confidence: np.ndarray       # (C,) winning score's share of the component's total
+    note: str                    # how the labels were obtained (classifier or fallback)
+
+    def component_labels(self) -> list[str]:
+        if self.parts is None:
+            return [self.roles[r] for r in self.component_role]
+        return ["+".join(self.parts[p]) for p in self.component_part]
+
+    def face_labels(self) -> list[str]:
+        labels = self.component_labels()
+        return [labels[c] for c in self.tri_component]
+
+
+def segment(vertices, triangles, category: str, classifiers: ClassifierSet | None, *, parts=None,
+            tri_component=None, cache: FeatureCache | None = None, seed: int = 0) -> Segmentation:
+    """Segments a mesh into its category's roles, and into an image object's `parts` when given.
+
+    A category without a trained classifier is not an error: every component
+    takes the category's first (bulk) role, and the note says so.
+    """
+    try:
+        category_roles = roles.category(category).roles
+    except KeyError as exc:
+        raise SegmentationError(str(exc.args[0])) from None
+    classifier = classifiers.for_category(category) if classifiers else None
+    vertices, triangles = clean_mesh(vertices, triangles)
+    if classifier is None:
+        if tri_component is None:
+            tri_component = components.triangle_components(vertices, triangles)
+        tri_component = np.asarray(tri_component, dtype=np.int64)
+        n = int(tri_component.max()) + 1
+        corners = vertices[triangles]
+        area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+        scores = np.zeros((n, len(category_roles)))
+        scores[:, 0] = 1.0
+        note = f"no segmentation classifier for {category}: every component is {category_roles[0]}"
+        component_area = np.bincount(tri_component, weights=area, minlength=n)
+    else:
+        features = (cache or FeatureCache(capacity=1)).get(vertices, triangles, tri_component, seed)
+        tri_component, component_area = features.tri_component, features.component_area
+        scores = classifier.role_scores(features)
+        note = f"classifier {classifier.name}" + ("" if classifier.name == category else f" (for {category})")
+    component_role = scores.argmax(axis=1)
+    chosen, component_part = scores, None
+    if parts is not None:
+        parts = tuple(tuple(p) for p in parts)
+        if not parts:
+            raise SegmentationError("the image object has no parts")
+        chosen = part_scores(scores, category_roles, parts)
+        component_part = chosen.argmax(axis=1)
+    total = chosen.sum(axis=1)
+    confidence = np.divide(chosen.max(axis=1), total, out=np.zeros(len(total)), where=total > 0)
+    return Segmentation(category_roles, tri_component, component_area, scores, component_role, parts,
+                        component_part, confidence, note)

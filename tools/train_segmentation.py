@@ -1,0 +1,202 @@
+"""Train the segmentation classifiers on the labelled model library's training split.
+
+    .venv/bin/python tools/train_segmentation.py [--models .cache/fcol-database/models]
+        [--out database/segmentation] [--rounds 150] [--context on|off] [--no-tune]
+
+Per category, a local (per-face) and a global (per-component) JointBoost
+classifier over the category's part roles. A category with fewer than
+MIN_MODELS training models shares the classifier of its family (the
+categories with the same role vocabulary, trained together); with no family
+to lean on it is trained on what it has. lambda of the vote is tuned on the
+training models by cross-validation over models, as the paper tuned it.
+Test models are never seen here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import package  # noqa: E402
+
+package.load()
+from furniture_colorizer.core import roles  # noqa: E402
+from furniture_colorizer.core import segmentation as seg  # noqa: E402
+from furniture_colorizer.core.jointboost import JointBoost  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / ".cache" / "fcol-database" / "models"
+FEATURE_CACHE = ROOT / ".cache" / "fcol-database" / "features"
+MIN_MODELS = 3
+TRAIN_FACES_PER_MODEL = 200
+LAMBDA_GRID = (0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0)
+FOLDS = 3
+ROUNDS = 150
+
+
+@dataclass
+class LabelledModel:
+    id: str
+    category: str
+    split: str
+    component_role: np.ndarray
+    features: seg.MeshFeatures
+
+
+def load_models(folder: Path = MODELS, cache_folder: Path = FEATURE_CACHE, log=print) -> list[LabelledModel]:
+    index_path = folder / "index.json"
+    if not index_path.is_file():
+        raise SystemExit(f"no model library at {folder}: run `make models` (or `make database`) first")
+    index = json.loads(index_path.read_text(encoding="utf-8"))
+    cache = seg.FeatureCache(cache_folder, capacity=1)
+    out, t0 = [], time.perf_counter()
+    for k, record in enumerate(index["models"], 1):
+        with np.load(folder / f"{record['id']}.npz", allow_pickle=False) as a:
+            features = cache.get(a["vertices"], a["triangles"], a["tri_component"])
+            out.append(LabelledModel(record["id"], record["category"], record["split"],
+                                     a["component_role"].astype(np.int64), features))
+        if k % 50 == 0:
+            log(f"  features {k}/{len(index['models'])} ({time.perf_counter() - t0:.0f} s)")
+    return out
+
+
+def training_rows(models: list[LabelledModel], context: bool, seed: int = 0):
+    """Local rows (X, y, w) and global rows (X, y, w); every model weighs the same in total."""
+    rng = np.random.default_rng(seed)
+    lx, ly, lw, gx, gy, gw = [], [], [], [], [], []
+    for m in models:
+        f = m.features
+        total = f.component_area.sum()
+        x = seg.local_inputs(f, context)
+        rows = np.arange(len(x))
+        if len(rows) > TRAIN_FACES_PER_MODEL:
+            rows = np.sort(rng.choice(rows, TRAIN_FACES_PER_MODEL, replace=False))
+        weights = f.sample.weights[rows]
+        lx.append(x[rows])
+        ly.append(m.component_role[f.sample.component[rows]])
+        lw.append(weights / weights.sum())
+        keep = f.component_area > 0
+        gx.append(seg.global_inputs(f, context)[keep])
+        gy.append(m.component_role[keep])
+        gw.append(f.component_area[keep] / total)
+    cat = np.concatenate
+    return (cat(lx), cat(ly), cat(lw)), (cat(gx), cat(gy), cat(gw))
+
+
+def train(name: str, category_roles: tuple, models: list, context: bool, rounds: int, lam: float) -> seg.Classifier:
+    (lx, ly, lw), (gx, gy, gw) = training_rows(models, context)
+    n = len(category_roles)
+    local = JointBoost.fit(lx, ly, n, sample_weight=lw, rounds=rounds)
+    glob = JointBoost.fit(gx, gy, n, sample_weight=gw, rounds=rounds)
+    return seg.Classifier(name, category_roles, local, glob, lam, context)
+
+
+def plan(models: list[LabelledModel]) -> tuple[dict, dict]:
+    """(classifier name -> categories it is trained on, category -> (classifier name, note))."""
+    count = defaultdict(int)
+    for m in models:
+        count[m.category] += 1
+    families = defaultdict(list)
+    for c in roles.FURNITURE:
+        families[roles.category(c).roles].append(c)
+    groups, assignment = {}, {}
+    for c in roles.FURNITURE:
+        family = families[roles.category(c).roles]
+        family_count = sum(count[f] for f in family)
+        if count[c] >= MIN_MODELS or (count[c] and (len(family) == 1 or family_count < MIN_MODELS)):
+            groups[c] = [c]
+            assignment[c] = (c, f"trained on its {count[c]} models")
+        elif family_count >= MIN_MODELS:
+            name = f"family-{family[0]}"
+            groups[name] = family
+            assignment[c] = (name, f"only {count[c]} training models: shares the classifier of "
+                             f"{', '.join(family)} ({family_count} models)")
+    return groups, assignment
+
+
+def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, context: bool, rounds: int):
+    """Per model, (local vote, global probability) from classifiers that never saw it."""
+    order = sorted(range(len(models)), key=lambda i: models[i].id)
+    folds = [order[k::FOLDS] for k in range(FOLDS)] if len(models) >= FOLDS else [[i] for i in order]
+    out = {}
+    for held in folds:
+        rest = [models[i] for i in order if i not in held]
+        if not rest:
+            continue
+        clf = train("fold", category_roles, rest, context, rounds, seg.DEFAULT_LAMBDA)
+        for i in held:
+            out[models[i].id] = clf.parts(models[i].features)
+    return out
+
+
+def area_accuracy(scores: np.ndarray, truth: np.ndarray, area: np.ndarray) -> float:
+    return float(area[scores.argmax(axis=1) == truth].sum() / area.sum())
+
+
+def tune_lambda(models_by_group: dict, context: bool, rounds: int, log=print) -> tuple[float, dict]:
+    """The lambda of the grid with the best mean out-of-fold area accuracy over the training models."""
+    curve = defaultdict(list)
+    for name, (category_roles, models) in models_by_group.items():
+        parts = out_of_fold_parts(models, category_roles, context, rounds)
+        for m in models:
+            if m.id not in parts:
+                continue
+            local, glob = parts[m.id]
+            for lam in LAMBDA_GRID:
+                curve[lam].append(area_accuracy(local + lam * glob, m.component_role, m.features.component_area))
+        log(f"  lambda folds done: {name}")
+    means = {lam: float(np.mean(v)) for lam, v in curve.items()}
+    best = max(LAMBDA_GRID, key=lambda lam: (round(means[lam], 6), -abs(lam - seg.DEFAULT_LAMBDA)))
+    return best, means
+
+
+def train_all(models: list[LabelledModel], context: bool, rounds: int, tune: bool, log=print):
+    """(classifiers by name, category assignment, meta) trained on the training split only."""
+    train_models = [m for m in models if m.split == "train"]
+    groups, assignment = plan(train_models)
+    by_group = {}
+    for name, cats in groups.items():
+        members = [m for m in train_models if m.category in cats]
+        by_group[name] = (roles.category(cats[0]).roles, members)
+    lam, curve = seg.DEFAULT_LAMBDA, {}
+    if tune:
+        lam, curve = tune_lambda(by_group, context, rounds, log)
+        log(f"  lambda tuned on the training models: {lam}")
+    classifiers = {}
+    for name, (category_roles, members) in by_group.items():
+        t0 = time.perf_counter()
+        classifiers[name] = train(name, category_roles, members, context, rounds, lam)
+        log(f"  trained {name} on {len(members)} models in {time.perf_counter() - t0:.1f} s")
+    meta = {"lambda": lam, "lambda_curve": {str(k): round(v, 4) for k, v in curve.items()},
+            "context": context, "rounds": rounds, "train_models": len(train_models),
+            "trained_by": "tools/train_segmentation.py"}
+    return classifiers, assignment, meta
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--models", type=Path, default=MODELS)
+    parser.add_argument("--out", type=Path, default=ROOT / "database" / "segmentation")
+    parser.add_argument("--rounds", type=int, default=ROUNDS)
+    parser.add_argument("--context", choices=("on", "off"), default="on")
+    parser.add_argument("--no-tune", action="store_true", help=f"keep lambda = {seg.DEFAULT_LAMBDA}")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    models = load_models(args.models)
+    classifiers, assignment, meta = train_all(models, args.context == "on", args.rounds, not args.no_tune)
+    path = seg.save_classifiers(args.out, classifiers, assignment, meta)
+    print(f"wrote {path} ({len(classifiers)} classifiers for {len(assignment)} categories) "
+          f"in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
