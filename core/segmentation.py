@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.sparse import csr_matrix
 
 from . import components, mesh_features, roles
 from .errors import ColorizerError
@@ -143,8 +144,10 @@ class FeatureCache:
         self.capacity = capacity
         self._memory: OrderedDict[str, MeshFeatures] = OrderedDict()
 
-    def get(self, vertices, triangles, tri_component=None, seed: int = 0) -> MeshFeatures:
-        vertices, triangles = clean_mesh(vertices, triangles)
+    def get(self, vertices, triangles, tri_component=None, seed: int = 0, *, checked: bool = False) -> MeshFeatures:
+        """`checked`: the arrays come from clean_mesh already."""
+        if not checked:
+            vertices, triangles = clean_mesh(vertices, triangles)
         key = mesh_key(vertices, triangles, seed)
         features = self._memory.get(key) or self._read(key)
         if features is None:
@@ -198,15 +201,11 @@ def global_inputs(features: MeshFeatures, context: bool) -> np.ndarray:
 
 def component_mean(features: MeshFeatures, per_sample: np.ndarray) -> np.ndarray:
     """Area-weighted mean of per-sample rows within each component (Z = the component's sampled area)."""
-    n, width = features.n_components, per_sample.shape[1]
-    w = features.sample.weights
-    total = np.zeros((n, width))
-    np.add.at(total, features.sample.component, per_sample * w[:, None])
-    z = np.bincount(features.sample.component, weights=w, minlength=n)
-    out = np.zeros((n, width))
-    sampled = z > 0
-    out[sampled] = total[sampled] / z[sampled, None]
-    return out
+    n, w, component = features.n_components, features.sample.weights, features.sample.component
+    z = np.bincount(component, weights=w, minlength=n)
+    share = np.divide(w, z[component], out=np.zeros(len(w)), where=z[component] > 0)
+    weights = csr_matrix((share, (component, np.arange(len(w)))), shape=(n, len(w)))
+    return np.asarray(weights @ per_sample, dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -362,7 +361,7 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
         note = f"no segmentation classifier for {category}: every component is {category_roles[0]}"
         component_area = np.bincount(tri_component, weights=area, minlength=n)
     else:
-        features = (cache or FeatureCache(capacity=1)).get(vertices, triangles, tri_component, seed)
+        features = (cache or FeatureCache(capacity=1)).get(vertices, triangles, tri_component, seed, checked=True)
         tri_component, component_area = features.tri_component, features.component_area
         scores = classifier.role_scores(features)
         note = f"classifier {classifier.name}" + ("" if classifier.name == category else f" (for {category})")

@@ -11,7 +11,7 @@ segment_cold_s / segment_cached_s, keyed by face count: segmenting a real
 model of the library (the one nearest 2,000 and 20,000 triangles; 200,000 is
 the largest models side by side) with the shipped classifiers: cold extracts
 the features, cached finds them by the mesh's hash. Beside them, the exact
-cost the sampling avoids: the same features on every face of the 2k model.
+cost the sampling avoids: the local features of every face of the 20k model.
 """
 
 import argparse
@@ -128,7 +128,7 @@ def bench_segment(repeats):
             segmentation.segment(vertices, triangles, "chair", classifiers, cache=cache)
             runs.append(time.perf_counter() - start)
         cached[key] = round(statistics.median(runs), 4)
-    vertices, triangles, components = _library_meshes()["2000"]
+    vertices, triangles, components = _library_meshes()["20000"]
     n = len(triangles)
     every = mesh_features.FaceSample(np.arange(n), np.ones(n), components.astype(np.int64))
     start = time.perf_counter()
@@ -138,8 +138,8 @@ def bench_segment(repeats):
         "segment_cold_s": cold,
         "segment_cached_s": cached,
         "segment_triangles": sizes,
-        "segment_every_face_2000_s": round(exact, 4),
-        "segment_cold_vs_every_face_2000": round(exact / cold["2000"], 2),
+        "segment_every_face_20000_s": round(exact, 4),
+        "segment_every_face_vs_cold_20000": round(exact / cold["20000"], 2),
     }
 
 
