@@ -5,17 +5,75 @@ from bpy.props import (
     BoolProperty,
     CollectionProperty,
     EnumProperty,
+    FloatProperty,
     FloatVectorProperty,
     IntProperty,
     PointerProperty,
     StringProperty,
 )
 
-from .core import materials, palette
+from .core import materials, palette, roles
 
 DEFAULT_THEME = ("#3E4A59", "#D9CBB8", "#8C6A4F", "#F2EEE8", "#A8B5A2")
 
 MATERIAL_ITEMS = [(c.name, c.label, f"Swatches of {c.label.lower()}") for c in materials.CATEGORIES]
+
+NO_CATEGORY = "NONE"
+CATEGORY_ITEMS = [(NO_CATEGORY, "None", "No furniture category: the object is not colorized by image")] + [
+    (c.name, c.label, f"Colorize as a {c.label.lower()}") for c in roles.CATEGORIES
+]
+
+
+# The gallery and the scene record list: dynamic enums whose choice is kept by
+# id in a string, so it survives the items changing with the active object's
+# category or a reloaded database. The callbacks live in bridge/previews.py.
+
+def _gallery_items(self, context):
+    from .bridge import previews
+
+    return previews.gallery_items(self, context)
+
+
+def _gallery_get(self):
+    from .bridge import previews
+
+    return previews.gallery_index(self, bpy.context)
+
+
+def _gallery_set(self, value):
+    from .bridge import previews
+
+    previews.gallery_pick(self, bpy.context, value)
+
+
+def _search_image_objects(self, context, edit_text):
+    from .bridge import previews
+
+    return previews.search_image_objects(self, context, edit_text)
+
+
+def _record_items(self, context):
+    from .bridge import previews
+
+    return previews.record_items(self, context)
+
+
+def _record_get(self):
+    from .bridge import previews
+
+    return previews.record_index(self, bpy.context)
+
+
+def _record_set(self, value):
+    from .bridge import previews
+
+    previews.record_pick(self, bpy.context, value)
+
+
+def _search_records(self, context, edit_text):
+    from .bridge import previews
+
+    return previews.search_records(self, context, edit_text)
 
 
 def _theme_color(index):
@@ -64,6 +122,50 @@ class FCOL_PG_settings(bpy.types.PropertyGroup):
         default=palette.DEFAULT_SPACE,
     )
 
+    database_path: StringProperty(
+        name="Database",
+        subtype="DIR_PATH",
+        description="A folder with an image-model database to use instead of the bundled one (empty: bundled)",
+    )
+    image_object_id: StringProperty(
+        name="Image object",
+        description="Id of the database image object to colorize by (type to search; the gallery sets it)",
+        search=_search_image_objects,
+    )
+    image_gallery: EnumProperty(
+        name="Reference image",
+        description="Database image objects of the active object's category",
+        items=_gallery_items,
+        get=_gallery_get,
+        set=_gallery_set,
+    )
+    gallery_source: EnumProperty(
+        name="Show",
+        items=[
+            ("ALL", "All", "Renders of designer models and real photos"),
+            ("render", "Renders", "Renders of designer models, with exact part masks"),
+            ("photo", "Photos", "Real photos, their parts found automatically"),
+        ],
+        default="ALL",
+    )
+    scene_record_id: StringProperty(
+        name="Scene record",
+        description="Id of the database scene record to colorize the scene by (type to search)",
+        search=_search_records,
+    )
+    scene_record: EnumProperty(
+        name="Scene record",
+        description="A photographed scene of the database: its objects are the references of this scene's",
+        items=_record_items,
+        get=_record_get,
+        set=_record_set,
+    )
+    scene_summary: StringProperty(
+        name="Last scene by example",
+        description="What the last scene by example did: which objects followed which reference, which kept "
+                    "their materials",
+    )
+
     def theme(self):
         return [tuple(getattr(self, f"color_{i + 1}")) for i in range(palette.PALETTE_SIZE)]
 
@@ -72,11 +174,38 @@ class FCOL_PG_settings(bpy.types.PropertyGroup):
             setattr(self, f"color_{i + 1}", tuple(float(v) for v in color[:3]))
 
 
+class FCOL_PG_alternative(bpy.types.PropertyGroup):
+    """One of a part's M nearest swatches."""
+
+    swatch_id: StringProperty(name="Swatch")
+    distance: FloatProperty(name="Distance", description="Palette distance to the reference part (equation 2)")
+
+
+class FCOL_PG_component(bpy.types.PropertyGroup):
+    """A connected component of the mesh (its id, numbered as bridge.mesh.polygon_components does)."""
+
+    index: IntProperty(min=0)
+
+
 class FCOL_PG_slot(bpy.types.PropertyGroup):
-    """The material category of one material slot, guessed once and then the user's."""
+    """The material category of one material slot, guessed once and then the user's.
+
+    After "Colorize by image" slot i is the image object's part i: the fields
+    below record the part. "Restore original materials" clears the slots, and
+    with them the colorization record.
+    """
 
     category: EnumProperty(name="Material", items=MATERIAL_ITEMS, default=materials.DEFAULT_CATEGORY)
     swatch_id: StringProperty(name="Swatch", description="The swatch now on this slot")
+    is_part: BoolProperty(description="The slot is a part of a colorization by image")
+    roles: StringProperty(name="Roles", description="The part's roles, joined by '+'")
+    part_index: IntProperty(name="Part", min=0, description="The part's index in its image object")
+    reference: StringProperty(name="Reference palette", description="The image part's five colours, hex")
+    chosen: IntProperty(name="Choice", min=0, description="Which of the alternatives is on the part")
+    distance: FloatProperty(name="Distance", description="Palette distance of the chosen swatch to the part")
+    alternatives: CollectionProperty(type=FCOL_PG_alternative)
+    components: CollectionProperty(type=FCOL_PG_component)
+    show_alternatives: BoolProperty(name="Alternatives", description="Show the part's other swatches")
 
 
 class FCOL_PG_original_slot(bpy.types.PropertyGroup):
@@ -87,17 +216,66 @@ class FCOL_PG_original_slot(bpy.types.PropertyGroup):
     link: StringProperty(default="DATA")
 
 
+def _category_edited(self, context):
+    # Any write marks the category as the user's; the guess operator clears the mark after its own writes.
+    self.category_by_user = True
+
+
+def _colorized_by_get(self):
+    return self.colorized_by_raw if self.colorization_active() else ""
+
+
+def _colorized_by_set(self, value):
+    self.colorized_by_raw = value
+
+
 class FCOL_PG_object(bpy.types.PropertyGroup):
     slots: CollectionProperty(type=FCOL_PG_slot)
     originals: CollectionProperty(type=FCOL_PG_original_slot)
     has_originals: BoolProperty(default=False)
     active_slot: IntProperty(default=0)
+    category: EnumProperty(
+        name="Category",
+        items=CATEGORY_ITEMS,
+        default=NO_CATEGORY,
+        update=_category_edited,
+        description="The object's furniture category: which image objects, classifier and roles apply to it",
+    )
+    category_by_user: BoolProperty(
+        default=False, description="The category was set by hand: guessing keeps it unless asked to overwrite"
+    )
+    category_reason: StringProperty(name="Why", description="Why the category was guessed so")
+    ignore: BoolProperty(
+        name="Ignore",
+        default=False,
+        description="Leave this object out of colorize by image and scene by example",
+    )
+    colorized_by: StringProperty(
+        name="Colorized by",
+        description="The image object the object's parts follow (empty: not colorized by image)",
+        get=_colorized_by_get,
+        set=_colorized_by_set,
+    )
+    colorized_by_raw: StringProperty(options={"HIDDEN"})
+    colorize_note: StringProperty(name="Segmentation", description="How the components were labelled")
+    colorize_fallback: BoolProperty(description="No classifier: every component took the category's first role")
+    colorize_confidence: FloatProperty(name="Confidence", min=0.0, max=1.0)
+    colorized_polygons: IntProperty(description="Polygons of the mesh when it was colorized")
+
+    def colorization_active(self) -> bool:
+        """Whether the slots are the parts of a colorization by image (restore and retexture guesses clear it)."""
+        return bool(self.has_originals and self.colorized_by_raw and len(self.slots)
+                    and all(slot.is_part for slot in self.slots))
 
 
-classes = (FCOL_PG_settings, FCOL_PG_slot, FCOL_PG_original_slot, FCOL_PG_object)
+classes = (FCOL_PG_settings, FCOL_PG_alternative, FCOL_PG_component, FCOL_PG_slot, FCOL_PG_original_slot,
+           FCOL_PG_object)
 
 
 def register():
+    from .bridge import previews
+
+    previews.register()
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.Scene.fcol = PointerProperty(type=FCOL_PG_settings)
@@ -105,7 +283,10 @@ def register():
 
 
 def unregister():
+    from .bridge import previews
+
     del bpy.types.Object.fcol
     del bpy.types.Scene.fcol
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)
+    previews.unregister()

@@ -2,8 +2,8 @@
 
 import bpy
 
-from . import retexture, theme
+from . import colorize, retexture, theme
 
-classes = (*theme.classes, *retexture.classes)
+classes = (*theme.classes, *retexture.classes, *colorize.classes)
 
 register, unregister = bpy.utils.register_classes_factory(classes)

@@ -1,0 +1,341 @@
+"""Colorize one Blender object by a database image object: segment, plan, write, record.
+
+    report = colorize_object(obj, "sofa", image_object, library=lib)
+
+does what "Colorize by image" does for one object (section 4 of the paper):
+the image-guided segmentation gives every connected component one of the
+image object's parts, every part gets the swatch of its material category
+nearest the part's palette (the other M-1 kept as alternatives), and the
+object gets one material slot per part. The operators (and the headless
+tools) use the two halves separately, so that every object of an action is
+checked and planned before any of them is changed:
+
+    plan = plan_object(obj, category, image_object, library=lib)   # raises ColorizerError, changes nothing
+    report = write_plan(obj, plan)                                   # only writes
+
+Photo image objects have parts without roles (core/photo_parts.py finds them
+by colour): the model is segmented into its roles first and the roles are
+given to the photo parts by their visible area and height
+(core/photo_match.py).
+
+What was done is recorded on the object (props.FCOL_PG_object): slot i is
+part i, with its roles, reference palette, chosen swatch, the M alternatives
+and its components; "Restore original materials" clears the slots and so the
+record.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..core import colorize as core_colorize
+from ..core import photo_match, roles
+from ..core import segmentation as core_segmentation
+from ..core.errors import ColorizerError
+from ..core.palette import DEFAULT_SPACE, to_hex
+from . import database, materials, mesh, segment
+
+NO_CATEGORY = "NONE"
+
+
+# --- where things come from ---------------------------------------------------------
+
+def database_root(settings=None) -> Path:
+    custom = getattr(settings, "database_path", "") if settings is not None else ""
+    if custom:
+        import bpy
+
+        return Path(bpy.path.abspath(custom))
+    return database.BUNDLED
+
+
+def get_database(settings=None):
+    """The scene's database (settings.database_path, else the bundled one); DatabaseError when unusable."""
+    return database.get_database(database_root(settings))
+
+
+def object_category(obj) -> str | None:
+    """The object's furniture category as set in its properties, or None."""
+    category = obj.fcol.category
+    return category if category in roles.BY_NAME else None
+
+
+# --- checks ---------------------------------------------------------------------------
+
+def check_colorizable(obj, category, image_object) -> None:
+    """Raise ColorizerError saying why `obj` cannot be colorized as a `category` by `image_object`."""
+    if obj is None:
+        raise ColorizerError("No object to colorize: select a mesh object")
+    if obj.type != "MESH":
+        raise ColorizerError(f"{obj.name} is not a mesh")
+    if obj.library is not None or obj.data.library is not None:
+        raise ColorizerError(f"{obj.name} is linked from a library: make it local first")
+    if obj.mode == "EDIT":
+        raise ColorizerError(f"{obj.name} is in Edit Mode: go back to Object Mode first")
+    if len(obj.data.polygons) == 0:
+        raise ColorizerError(f"{obj.name} has no faces to colorize")
+    if not category or category == NO_CATEGORY:
+        raise ColorizerError(f"{obj.name} has no furniture category: set one in the Object panel or guess it")
+    if category not in roles.BY_NAME:
+        raise ColorizerError(f"{obj.name} has an unknown category {category!r}")
+    if image_object is None:
+        raise ColorizerError("No image object chosen: pick one in the gallery or type its id")
+    if image_object.category != category:
+        raise ColorizerError(
+            f"Image object {image_object.id} is a {roles.BY_NAME[image_object.category].label.lower()}, but "
+            f"{obj.name} is a {roles.BY_NAME[category].label.lower()}: pick a "
+            f"{roles.BY_NAME[category].label.lower()} image")
+    if not image_object.parts:
+        raise ColorizerError(f"Image object {image_object.id} has no parts")
+    if _has_roles(image_object):
+        vocabulary = roles.BY_NAME[category].roles
+        for k, part in enumerate(image_object.parts):
+            if not any(r in vocabulary for r in part.roles):
+                raise ColorizerError(f"Part {k + 1} of image object {image_object.id} names no role of a "
+                                     f"{roles.BY_NAME[category].label.lower()} ({', '.join(part.roles)})")
+
+
+def _has_roles(image_object) -> bool:
+    """Render parts name their roles; photo parts have none and are matched to the model's roles."""
+    return all(part.roles for part in image_object.parts)
+
+
+# --- planning ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ObjectPlan:
+    object_name: str
+    category: str
+    image_object: object            # with the photo parts' matched roles filled in
+    polygon_component: np.ndarray   # (P,) component of each polygon
+    component_part: np.ndarray      # (C,) part of each component
+    component_area: np.ndarray      # (C,)
+    plans: list                     # core.colorize.PartPlan per part
+    note: str                       # how the components were labelled
+    fallback: bool                  # no classifier for the category: every component took its first role
+    confidence: float               # area-weighted mean of the components' confidence
+    match_confidence: float | None  # photo objects: how sure the roles -> photo parts match is
+
+    @property
+    def polygon_part(self) -> np.ndarray:
+        return self.component_part[self.polygon_component]
+
+
+def plan_object(obj, category, image_object, *, library, randomize: bool = False, seed: int = 0,
+                space: str = DEFAULT_SPACE, classifiers=None) -> ObjectPlan:
+    """Segment and plan one object; raises ColorizerError and changes nothing in the scene."""
+    check_colorizable(obj, category, image_object)
+    unusable = None
+    if classifiers is None:
+        try:
+            classifiers = segment.get_classifiers()
+        except core_segmentation.SegmentationError as exc:
+            # Missing, corrupt or stale classifiers: the same fallback as a category without one.
+            classifiers, unusable = core_segmentation.ClassifierSet({}, {}, {}), str(exc)
+    fallback = classifiers.for_category(category) is None
+    match_confidence = None
+    if _has_roles(image_object):
+        seg, polygon_component = segment.segment_object(
+            obj, category, parts=[p.roles for p in image_object.parts], classifiers=classifiers)
+        component_part = np.asarray(seg.component_part, dtype=np.int64)
+        resolved = image_object
+    else:
+        seg, polygon_component = segment.segment_object(obj, category, classifiers=classifiers)
+        vertices, triangles, _ = segment.triangles_of(obj)
+        stats = photo_match.role_stats(vertices, triangles, seg.tri_component, seg.component_role, seg.roles)
+        photo_parts = [{"area": p.area, "centroid_y": p.centroid_y, "extent_y": p.extent_y,
+                        "material_category": p.material_category} for p in image_object.parts]
+        match = photo_match.match_photo_parts(photo_parts, stats)
+        role_part = {role: k for k, part_roles in enumerate(match.parts) for role in part_roles}
+        # A role hidden from role_stats (components without area) goes with the photo's largest part.
+        largest = int(np.argmax([p.area for p in image_object.parts]))
+        component_part = np.array([role_part.get(seg.roles[r], largest) for r in seg.component_role], dtype=np.int64)
+        resolved = replace(image_object, parts=tuple(replace(p, roles=tuple(match.parts[k]))
+                                                     for k, p in enumerate(image_object.parts)))
+        match_confidence = float(match.confidence)
+    plans = core_colorize.plan_parts(resolved, library, randomize=randomize, seed=seed, space=space)
+    note = seg.note
+    if unusable:
+        note = f"segmentation classifiers unusable ({unusable}): every component is {seg.roles[0]}"
+    area = np.asarray(seg.component_area, dtype=np.float64)
+    confidence = float(np.average(seg.confidence, weights=area)) if area.sum() > 0 else float(np.mean(seg.confidence))
+    return ObjectPlan(obj.name, category, resolved, np.asarray(polygon_component, dtype=np.int64), component_part,
+                      area, plans, note, fallback, confidence, match_confidence)
+
+
+# --- writing ------------------------------------------------------------------------------
+
+def part_material(plan):
+    """The material of one part plan: its chosen swatch, or a flat colour when the library has none."""
+    if plan.match is not None:
+        return materials.swatch_material(plan.match.swatch)
+    return materials.flat_material(plan.material_category, plan.flat_color)
+
+
+def write_plan(obj, plan: ObjectPlan) -> dict:
+    """One material slot per part, polygon -> its component's part, and the record. Returns the report."""
+    part_materials = [part_material(p) for p in plan.plans]
+    materials.assign_parts(obj, plan.polygon_part, part_materials)
+    _record(obj, plan)
+    return colorization_report(obj, plan)
+
+
+def colorize_object(obj, category, image_object, *, library, randomize: bool = False, seed: int = 0,
+                    space: str = DEFAULT_SPACE, classifiers=None) -> dict:
+    """Colorize one object by one image object; returns a JSON-able report (see colorization_report)."""
+    plan = plan_object(obj, category, image_object, library=library, randomize=randomize, seed=seed, space=space,
+                       classifiers=classifiers)
+    report = write_plan(obj, plan)
+    materials.purge_unused_swatch_materials()
+    return report
+
+
+def _record(obj, plan: ObjectPlan) -> None:
+    state = obj.fcol
+    state.slots.clear()
+    for part in plan.plans:
+        slot = state.slots.add()
+        slot.category = part.material_category
+        slot.is_part = True
+        slot.roles = "+".join(part.roles)
+        slot.part_index = part.index
+        slot.reference = " ".join(to_hex(c) for c in part.reference)
+        slot.chosen = part.chosen
+        slot.swatch_id = part.match.swatch.id if part.match else ""
+        slot.distance = part.match.distance if part.match else 0.0
+        for alternative in part.matches:
+            item = slot.alternatives.add()
+            item.swatch_id = alternative.swatch.id
+            item.distance = alternative.distance
+    record_components(obj, plan.polygon_component)
+    state.colorized_by = plan.image_object.id
+    state.colorize_note = plan.note
+    state.colorize_fallback = plan.fallback
+    state.colorize_confidence = min(max(plan.confidence, 0.0), 1.0)
+    state.colorized_polygons = len(obj.data.polygons)
+
+
+def record_components(obj, polygon_component) -> np.ndarray:
+    """Each part's slot lists its components, read off the polygons' material indices. Returns component -> part."""
+    mesh_data = obj.data
+    indices = np.empty(len(mesh_data.polygons), dtype=np.int32)
+    mesh_data.polygons.foreach_get("material_index", indices)
+    polygon_component = np.asarray(polygon_component, dtype=np.int64)
+    n = int(polygon_component.max()) + 1 if len(polygon_component) else 0
+    component_part = np.full(n, -1, dtype=np.int64)
+    component_part[polygon_component] = indices  # a component's polygons share one part
+    slots = obj.fcol.slots
+    for slot in slots:
+        slot.components.clear()
+    for component, part in enumerate(component_part):
+        if 0 <= part < len(slots):
+            slots[int(part)].components.add().index = component
+    return component_part
+
+
+def colorization_report(obj, plan: ObjectPlan | None = None) -> dict:
+    """What the object's colorization is now, JSON-able: per part its reference, swatch and alternatives."""
+    state = obj.fcol
+    if not state.colorization_active():
+        raise ColorizerError(f"{obj.name} is not colorized by an image")
+    parts = []
+    for index, slot in enumerate(state.slots):
+        material = obj.material_slots[index].material if index < len(obj.material_slots) else None
+        parts.append({
+            "index": slot.part_index,
+            "roles": slot.roles.split("+") if slot.roles else [],
+            "material_category": slot.category,
+            "reference_palette": slot.reference.split(),
+            "swatch": slot.swatch_id or None,
+            "flat_color": None if slot.swatch_id else slot.reference.split()[0],
+            "distance": float(slot.distance) if slot.swatch_id else None,
+            "chosen": int(slot.chosen),
+            "alternatives": [{"swatch": a.swatch_id, "distance": float(a.distance)} for a in slot.alternatives],
+            "components": len(slot.components),
+            "material": material.name if material else None,
+        })
+    report = {
+        "object": obj.name,
+        "category": state.category,
+        "image_object": state.colorized_by,
+        "note": state.colorize_note,
+        "fallback": bool(state.colorize_fallback),
+        "confidence": float(state.colorize_confidence),
+        "components": sum(p["components"] for p in parts),
+        "parts": parts,
+    }
+    if plan is not None:
+        report["image_source"] = plan.image_object.source
+        report["photo_match_confidence"] = plan.match_confidence
+        area = plan.component_area
+        total = float(area.sum()) or 1.0
+        for part in parts:
+            part["area_share"] = float(area[plan.component_part == part["index"]].sum() / total)
+    return report
+
+
+# --- following the record: alternatives and hand corrections ----------------------------
+
+def check_colorized(obj) -> None:
+    if obj is None or obj.type != "MESH":
+        raise ColorizerError("Select the colorized mesh object (make it active)")
+    if not obj.fcol.colorization_active():
+        raise ColorizerError(f"{obj.name} is not colorized by an image: colorize it first")
+
+
+def check_pick(obj, part: int, choice: int, library):
+    """The swatch alternative `choice` of part `part`, after checking both exist; raises ColorizerError."""
+    check_colorized(obj)
+    slots = obj.fcol.slots
+    if not 0 <= part < len(slots):
+        raise ColorizerError(f"{obj.name} has parts 1-{len(slots)}, not {part + 1}")
+    slot = slots[part]
+    if not slot.alternatives:
+        raise ColorizerError(f"Part {part + 1} of {obj.name} ({slot.roles}) has a flat colour: the library has no "
+                             f"{slot.category} swatches to choose from")
+    if not 0 <= choice < len(slot.alternatives):
+        raise ColorizerError(f"Part {part + 1} has {len(slot.alternatives)} alternatives, not {choice + 1}")
+    swatch_id = slot.alternatives[choice].swatch_id
+    swatch = library.by_id.get(swatch_id)
+    if swatch is None:
+        raise ColorizerError(f"Swatch {swatch_id} is no longer in the texture library: colorize again")
+    return swatch
+
+
+def write_pick(obj, part: int, choice: int, swatch) -> None:
+    """Put alternative `choice` on part `part` only: its one slot's material."""
+    material = materials.swatch_material(swatch)
+    materials.assign_slot(obj, part, material)
+    slot = obj.fcol.slots[part]
+    slot.chosen = choice
+    slot.swatch_id = swatch.id
+    slot.distance = slot.alternatives[choice].distance
+
+
+def check_move(obj, selected: np.ndarray, part: int) -> None:
+    check_colorized(obj)
+    slots = obj.fcol.slots
+    if not 0 <= part < len(slots):
+        raise ColorizerError(f"{obj.name} has parts 1-{len(slots)}, not {part + 1}")
+    if len(obj.data.polygons) != obj.fcol.colorized_polygons:
+        raise ColorizerError(f"{obj.name}'s mesh changed since it was colorized: colorize it again first")
+    if not np.asarray(selected, dtype=bool).any():
+        raise ColorizerError("No faces selected: select faces of the components to move")
+
+
+def move_components(obj, selected: np.ndarray, part: int) -> tuple[np.ndarray, np.ndarray]:
+    """Give the selected faces' whole components to `part`. Returns (moved polygons mask, their components)."""
+    polygon_component = mesh.polygon_components(obj)
+    chosen = np.unique(polygon_component[np.asarray(selected, dtype=bool)])
+    moved = np.isin(polygon_component, chosen)
+    mesh_data = obj.data
+    indices = np.empty(len(mesh_data.polygons), dtype=np.int32)
+    mesh_data.polygons.foreach_get("material_index", indices)
+    indices[moved] = part
+    mesh_data.polygons.foreach_set("material_index", indices)
+    mesh_data.update()
+    record_components(obj, polygon_component)
+    return moved, chosen

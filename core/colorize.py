@@ -1,0 +1,105 @@
+"""Colorize by image: each image part's swatch, and which scene object follows which reference.
+
+Given an image object (its parts: roles, material category, palette), every
+part gets the swatch of its material category whose palette lies nearest the
+part's (equation 2), the other M-1 kept as alternatives. Pure numpy: the
+Blender layer segments the mesh and writes the materials.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import materials
+from .errors import ColorizerError, TextureLibraryError
+from .palette import DEFAULT_SPACE
+from .textures import TOP_M, Match, TextureLibrary, choose
+
+# A part without a material category (a photo's parts) takes its first role's usual material.
+ROLE_MATERIAL = {
+    "frame": "wood", "legs": "wood", "top": "wood", "body": "wood", "door": "wood", "drawer": "wood",
+    "shelf": "wood", "headboard": "wood", "base": "metal", "stem": "metal", "handle": "metal", "rod": "metal",
+    "seat": "fabric", "back": "fabric", "cushion": "fabric", "arms": "fabric", "pillow": "fabric",
+    "mattress": "fabric", "bedclothes": "fabric", "shade": "fabric", "curtain": "fabric", "bulb": "glass",
+    "glass": "glass", "rug": "carpet", "border": "carpet", "wall": "paint", "floor": "wood",
+}
+
+
+@dataclass(frozen=True)
+class PartPlan:
+    index: int                  # the part's index in its image object
+    roles: tuple
+    material_category: str
+    reference: np.ndarray       # (5, 3) the part's palette, sRGB 0-1
+    matches: tuple              # the top M swatches (Match), nearest first; empty: no swatch of that category
+    chosen: int                 # index into matches (0 unless randomised or picked by the user)
+
+    @property
+    def match(self) -> Match | None:
+        return self.matches[self.chosen] if self.matches else None
+
+    @property
+    def flat_color(self) -> np.ndarray:
+        """The colour of a part no swatch can serve: its palette's largest bin."""
+        return self.reference[0]
+
+
+def part_material(part) -> str:
+    if part.material_category in materials.BY_NAME:
+        return part.material_category
+    for role in part.roles:
+        if role in ROLE_MATERIAL:
+            return ROLE_MATERIAL[role]
+    return materials.DEFAULT_CATEGORY
+
+
+def plan_parts(image_object, library: TextureLibrary, *, randomize: bool = False, seed: int = 0,
+               space: str = DEFAULT_SPACE, m: int = TOP_M) -> list[PartPlan]:
+    """A swatch for every part of the image object."""
+    if not image_object.parts:
+        raise ColorizerError(f"image object {image_object.id} has no parts")
+    plans = []
+    for k, part in enumerate(image_object.parts):
+        category = part_material(part)
+        try:
+            matches = tuple(library.top_matches(part.palette.colors, category, m=m, space=space))
+        except TextureLibraryError:
+            matches = ()
+        chosen = 0
+        if matches and randomize:
+            chosen = matches.index(choose(list(matches), randomize=True, seed=seed * 1009 + k))
+        plans.append(PartPlan(k, tuple(part.roles), category, np.asarray(part.palette.colors), matches, chosen))
+    return plans
+
+
+def counterparts(scene_objects: list[tuple[str, str]], record_objects: list) -> dict:
+    """Scene object name -> the reference image object it follows (None: no counterpart).
+
+    `scene_objects` are (name, category) pairs; `record_objects` the image
+    objects of a scene record. Objects of one category take that category's
+    references in turn, so two chairs of a room with two chairs follow both.
+    """
+    by_category: dict[str, list] = {}
+    for o in record_objects:
+        by_category.setdefault(o.category, []).append(o)
+    used: dict[str, int] = {}
+    out = {}
+    for name, category in scene_objects:
+        options = by_category.get(category)
+        if not options:
+            out[name] = None
+            continue
+        k = used.get(category, 0)
+        out[name] = options[k % len(options)]
+        used[category] = k + 1
+    return out
+
+
+
+
+
+def mean_part_distance(plans: list[PartPlan]) -> float:
+    values = [p.match.distance for p in plans if p.match]
+    return float(np.mean(values)) if values else float("nan")
