@@ -519,3 +519,19 @@ def describe(seg: Segmentation, *, seed: int = 0) -> dict:
 def analyse_object(image, *, mask=None, box=None, seed: int = 0, max_parts: int = MAX_PARTS) -> dict:
     """`segment_object` then `describe`: the plain-data image object of one piece of furniture."""
     return describe(segment_object(image, mask=mask, box=box, seed=seed, max_parts=max_parts), seed=seed)
+
+
+def image_object_from_photo(image, category: str, *, name: str = "photo", mask=None, box=None, seed: int = 0):
+    """A user's photo of one piece of furniture as an image object whose parts have no roles yet.
+
+    The parts get their roles from the model they colorize (core/photo_match.py).
+    Raises PhotoObjectError when no plausible object is found in the photo.
+    """
+    from .database import ImageObject, Part
+    from .palette import Palette
+
+    found = analyse_object(image, mask=mask, box=box, seed=seed)
+    parts = tuple(Part((), p["material_category"], Palette.from_json(p["palette"]), p["area"], p["centroid_y"],
+                       p["extent_y"]) for p in found["parts"])
+    return ImageObject(f"photo:{name}", "photo", category, None, parts, Palette.from_json(found["palette"]), None,
+                       "the user's own", {"file": name, "method": found["method"]})
