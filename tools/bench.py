@@ -143,7 +143,75 @@ def bench_segment(repeats):
     }
 
 
-BENCHES = {"palette": bench_palette, "segment": bench_segment}
+def bench_colorize(repeats):
+    """Colorize by image on the sample room in the real Blender, features cached, no render.
+
+    colorize_object_s: the sofa after a sofa image object. scene_by_example_s:
+    14 objects, copies of the room's objects whose category the scene record
+    sharing most of the room's categories shows, after that record. Each is the median of the
+    runs after the first (which fills the feature cache); the first is beside it.
+    """
+    import bpy
+
+    addon = package.load()
+    addon.register()
+    from furniture_colorizer.bridge import database, scene_builder
+
+    db = database.get_database()
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    objects = scene_builder.build_room(ROOT / "samples" / "room" / "room.json")
+    for obj in objects:
+        obj.fcol.category = obj.get("fcol_category", "NONE")
+    categories = {o.fcol.category for o in objects}
+    record = max(db.scene_records.values(),
+                 key=lambda r: len(categories & {db.image_objects[i].category for i in r.objects}))
+    shown = {db.image_objects[i].category for i in record.objects}
+    # Every object of the benchmark scene has a counterpart: copies of the room's objects the record shows.
+    followers = [o for o in objects if o.fcol.category in shown]
+    for obj in [o for o in objects if o.fcol.category not in shown]:
+        bpy.data.objects.remove(obj)
+    objects = list(followers)
+    bpy.context.view_layer.update()
+    k = 0
+    while len(objects) < 14:
+        copy = followers[k % len(followers)].copy()
+        copy.data = copy.data.copy()
+        copy.location.x += 4.5 * (1 + k // len(followers))
+        bpy.context.scene.collection.objects.link(copy)
+        objects.append(copy)
+        k += 1
+    sofa = next((o for o in objects if o.fcol.category == "sofa"), objects[0])
+    image = next(o for o in db.image_objects.values() if o.category == sofa.fcol.category and len(o.parts) >= 2)
+
+    def timed(action, runs):
+        times = []
+        for _ in range(runs):
+            start = time.perf_counter()
+            assert action() == {"FINISHED"}
+            times.append(time.perf_counter() - start)
+        return round(times[0], 4), round(statistics.median(times[1:]), 4)
+
+    def colorize_sofa():
+        for obj in bpy.context.scene.objects:
+            obj.select_set(obj == sofa)
+        bpy.context.view_layer.objects.active = sofa
+        return bpy.ops.fcol.colorize_by_image(image_object=image.id)
+
+    first_object, one = timed(colorize_sofa, max(4, repeats // 5))
+    first_scene, scene = timed(lambda: bpy.ops.fcol.scene_by_example(record=record.id), 4)
+    followed = sum(1 for o in objects if o.fcol.colorized_by)
+    addon.unregister()
+    return {
+        "colorize_object_s": one,
+        "colorize_object_first_s": first_object,
+        "scene_by_example_s": scene,
+        "scene_by_example_first_s": first_scene,
+        "scene_by_example_objects": len(objects),
+        "scene_by_example_followed": followed,
+    }
+
+
+BENCHES = {"palette": bench_palette, "segment": bench_segment, "colorize": bench_colorize}
 
 
 def main(argv=None):

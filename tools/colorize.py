@@ -5,7 +5,7 @@
 
     ARGS: (--model X.obj | --blend F.blend) [--category C]
           (--image-object ID | --photo P.jpg | --scene-record ID)
-          [--render out.png] [--save out.blend] [--seed N] [--random] [--json]
+          [--render out.png [--before]] [--save out.blend] [--seed N] [--random] [--json]
 
 --model imports a Sweet Home 3D style OBJ (Y-up, centimetres) as one object of
 category C. --blend colorizes the file's mesh objects whose category (the
@@ -47,6 +47,7 @@ def parse(argv):
     reference.add_argument("--scene-record")
     parser.add_argument("--category")
     parser.add_argument("--render", type=Path)
+    parser.add_argument("--before", action="store_true", help="with --render, also render <name>_before.png first")
     parser.add_argument("--save", type=Path)
     parser.add_argument("--resolution", type=int, nargs=2, default=(320, 320))
     parser.add_argument("--samples", type=int, default=16)
@@ -171,6 +172,13 @@ def run(args) -> dict:
     database = bridge_colorize.get_database()
     lib = library.get_library()
     follow = references(args, targets, database, ColorizerError)
+    if args.render and args.before:
+        if bpy.context.scene.camera is None:
+            add_camera_and_light([o for o, _ in targets])
+        with quiet_stdout():
+            render.render_still(args.render.with_name(args.render.stem + "_before" + args.render.suffix),
+                                resolution=tuple(args.resolution), samples=args.samples)
+        start = time.perf_counter()
     # Plan every object before writing any, so a failure leaves the scene as it was.
     plans, skipped = [], []
     for obj, category in targets:
