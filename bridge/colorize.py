@@ -145,7 +145,7 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
     else:
         seg, polygon_component = segment.segment_object(obj, category, classifiers=classifiers)
         vertices, triangles, _ = segment.triangles_of(obj)
-        stats = photo_match.role_stats(vertices, triangles, seg.tri_component, seg.component_role, seg.roles)
+        stats = _role_stats(vertices, triangles, seg)
         photo_parts = [{"area": p.area, "centroid_y": p.centroid_y, "extent_y": p.extent_y,
                         "material_category": p.material_category} for p in image_object.parts]
         match = photo_match.match_photo_parts(photo_parts, stats)
@@ -164,6 +164,20 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
     confidence = float(np.average(seg.confidence, weights=area)) if area.sum() > 0 else float(np.mean(seg.confidence))
     return ObjectPlan(obj.name, category, resolved, np.asarray(polygon_component, dtype=np.int64), component_part,
                       area, plans, note, fallback, confidence, match_confidence)
+
+
+_role_stats_memo: dict = {}
+
+
+def _role_stats(vertices, triangles, seg) -> list:
+    """photo_match.role_stats, remembered per mesh and labelling: its visibility sampling costs ~70 ms."""
+    key = (core_segmentation.mesh_key(vertices, triangles), seg.component_role.tobytes())
+    if key not in _role_stats_memo:
+        if len(_role_stats_memo) >= 64:
+            _role_stats_memo.pop(next(iter(_role_stats_memo)))
+        _role_stats_memo[key] = photo_match.role_stats(vertices, triangles, seg.tri_component,
+                                                       seg.component_role, seg.roles)
+    return _role_stats_memo[key]
 
 
 # --- writing ------------------------------------------------------------------------------

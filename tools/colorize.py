@@ -3,14 +3,14 @@
     blender -b --python-exit-code 1 --python tools/colorize.py -- ARGS
     .venv/bin/python tools/colorize.py ARGS
 
-    ARGS: (--model X.obj | --blend F.blend) [--category C]
+    ARGS: (--model X.obj | --blend F.blend | --room samples/room/room.json) [--category C]
           (--image-object ID | --photo P.jpg | --scene-record ID)
           [--render out.png [--before]] [--save out.blend] [--seed N] [--random] [--json]
 
 --model imports a Sweet Home 3D style OBJ (Y-up, centimetres) as one object of
 category C. --blend colorizes the file's mesh objects whose category (the
 panel's, or the "fcol_category" property) is C, or every categorised one for
---scene-record. The JSON report gives per object and part the reference
+--scene-record; --room builds a sample scene description. The JSON report gives per object and part the reference
 palette, the chosen swatch, its distance and the alternatives. Exit status: 0
 done, 2 a request that cannot be served (with one "error:" line), 1 a crash.
 """
@@ -41,6 +41,7 @@ def parse(argv):
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--model", type=Path)
     source.add_argument("--blend", type=Path)
+    source.add_argument("--room", type=Path, help="a scene description such as samples/room/room.json")
     reference = parser.add_mutually_exclusive_group(required=True)
     reference.add_argument("--image-object")
     reference.add_argument("--photo", type=Path)
@@ -89,6 +90,16 @@ def load_scene(args, ColorizerError):
         scene_builder.stand_on_origin(obj)
         obj.fcol.category = args.category
         return [(obj, args.category)]
+    if args.room:
+        if not args.room.is_file():
+            raise ColorizerError(f"no such scene description: {args.room}")
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        with quiet_stdout():
+            objects = scene_builder.build_room(args.room)
+        for obj in objects:
+            obj.fcol.category = obj.get("fcol_category", "NONE")
+        targets = [(o, o.fcol.category) for o in objects if o.fcol.category != "NONE"]
+        return [(o, c) for o, c in targets if args.scene_record or c == args.category]
     if not args.blend.is_file():
         raise ColorizerError(f"no such .blend file: {args.blend}")
     try:
