@@ -256,6 +256,9 @@ class FCOL_PG_object(bpy.types.PropertyGroup):
         get=_colorized_by_get,
         set=_colorized_by_set,
     )
+    photo_match_confidence: FloatProperty(
+        name="Photo match confidence", default=-1.0, min=-1.0, max=1.0,
+        description="How sure the match of a photo's parts to the object's parts is (-1: not after a photo)")
     colorized_by_raw: StringProperty(options={"HIDDEN"})
     colorize_note: StringProperty(name="Segmentation", description="How the components were labelled")
     colorize_fallback: BoolProperty(description="No classifier: every component took the category's first role")

@@ -229,6 +229,7 @@ def _record(obj, plan: ObjectPlan) -> None:
     state.colorize_note = plan.note
     state.colorize_fallback = plan.fallback
     state.colorize_confidence = min(max(plan.confidence, 0.0), 1.0)
+    state.photo_match_confidence = -1.0 if plan.match_confidence is None else plan.match_confidence
     state.colorized_polygons = len(obj.data.polygons)
 
 

@@ -2,8 +2,8 @@
 
 import bpy
 
-from . import colorize, retexture, theme
+from . import colorize, colorize_photo, retexture, theme
 
-classes = (*theme.classes, *retexture.classes, *colorize.classes)
+classes = (*theme.classes, *retexture.classes, *colorize.classes, *colorize_photo.classes)
 
 register, unregister = bpy.utils.register_classes_factory(classes)

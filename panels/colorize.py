@@ -18,6 +18,7 @@ class FCOL_PT_colorize(SidebarTab, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         layout.operator("fcol.colorize_by_image", icon="BRUSH_DATA")
+        layout.operator("fcol.colorize_from_photo", icon="IMAGE_DATA")
         layout.operator("fcol.retexture_by_theme", icon="MATERIAL")
         layout.operator("fcol.restore_originals", icon="LOOP_BACK")
 
@@ -141,12 +142,15 @@ class FCOL_PT_by_image(SidebarTab, bpy.types.Panel):
         elif settings.image_object_id:
             layout.label(text="No such image object in the database", icon="ERROR")
         layout.operator("fcol.colorize_by_image", icon="BRUSH_DATA")
+        layout.operator("fcol.colorize_from_photo", icon="IMAGE_DATA")
         if obj is not None and obj.fcol.colorization_active():
             state = obj.fcol
             box = layout.box()
             box.label(text=f"Colorized by {state.colorized_by}", icon="CHECKMARK")
             box.label(text=state.colorize_note, icon="ERROR" if state.colorize_fallback else "INFO")
             box.label(text=f"Segmentation confidence {state.colorize_confidence:.0%}")
+            if state.photo_match_confidence >= 0:
+                box.label(text=f"Photo parts matched with {state.photo_match_confidence:.0%} confidence")
 
 
 def _chosen_image_object(settings):

@@ -1,0 +1,61 @@
+"""Colorize from my photo, through the operator, on the sample room's armchair and a real product photo."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from furniture_colorizer.bridge import scene_builder  # noqa: E402
+
+pytestmark = pytest.mark.blender
+
+ROOT = Path(__file__).resolve().parents[1]
+ROOM = ROOT / "samples" / "room" / "room.json"
+PHOTO = ROOT.parent / "shared" / "data" / "photos" / "ikea" / "images" / "00000003_001.jpg"
+
+
+@pytest.fixture
+def armchair(empty_scene):
+    objects = scene_builder.build_room(ROOM)
+    for obj in objects:
+        obj.fcol.category = obj.get("fcol_category", "NONE")
+    chair = next(o for o in objects if o.fcol.category == "armchair")
+    for obj in bpy.context.scene.objects:
+        obj.select_set(obj == chair)
+    bpy.context.view_layer.objects.active = chair
+    return chair
+
+
+def _state(obj):
+    indices = np.empty(len(obj.data.polygons), dtype=np.int32)
+    obj.data.polygons.foreach_get("material_index", indices)
+    return [s.material.name if s.material else None for s in obj.material_slots], indices.tolist()
+
+
+@pytest.mark.skipif(not PHOTO.is_file(), reason="the research photos are not beside the repository")
+def test_a_product_photo_colorizes_the_armchair_and_says_how_sure_the_match_is(armchair):
+    assert bpy.ops.fcol.colorize_from_photo(filepath=str(PHOTO)) == {"FINISHED"}
+    state = armchair.fcol
+    assert state.colorized_by == f"photo:{PHOTO.name}"
+    assert 0.0 <= state.photo_match_confidence <= 1.0
+    assert len(armchair.material_slots) == len(state.slots) >= 2  # one slot per photo part
+    materials = {s.material.name for s in armchair.material_slots if s.material}
+    assert all(name.startswith("FCOL") for name in materials)
+    assert bpy.ops.fcol.restore_originals() == {"FINISHED"}
+    assert armchair.fcol.colorized_by == ""
+
+
+def test_a_photo_with_nothing_in_it_changes_nothing(armchair, tmp_path):
+    from PIL import Image
+
+    blank = tmp_path / "blank.png"
+    Image.fromarray(np.full((80, 120, 3), 128, np.uint8)).save(blank)
+    before = _state(armchair)
+    with pytest.raises(RuntimeError, match="no object to find"):
+        bpy.ops.fcol.colorize_from_photo(filepath=str(blank))
+    assert _state(armchair) == before
+    with pytest.raises(RuntimeError, match="no such image file"):
+        bpy.ops.fcol.colorize_from_photo(filepath=str(tmp_path / "missing.jpg"))
+    assert _state(armchair) == before
