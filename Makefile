@@ -10,7 +10,7 @@ NEXUIZ := .cache/nexuiz
 OPENARENA := .cache/openarena
 BLENDER_EXT := $(VENV)/lib/python3.11/site-packages/bpy/5.0/scripts/addons_core/bl_pkg/cli/blender_ext.py
 
-.PHONY: setup test demo bench textures sh3d ufoai nexuiz openarena database models segmentation eval-seg zip clean
+.PHONY: setup test demo bench textures sh3d ufoai nexuiz openarena database models segmentation eval-seg eval-colorize zip clean package
 
 setup: $(STAMP)
 
@@ -65,9 +65,17 @@ segmentation: models
 eval-seg: models
 	$(PY) tools/eval_segmentation.py
 
+# Colorizes held-out models after reference images with the paper's method and three baselines: reports/colorize.json.
+eval-colorize: models
+	$(PY) tools/eval_colorize.py
+
 zip: setup
 	mkdir -p dist
 	$(PY) $(BLENDER_EXT) build --source-dir . --output-dir dist
+
+# One extension zip per platform in dist/, with the wheels Blender lacks (cached in .cache/wheels).
+package: setup
+	$(PY) tools/build_package.py
 
 clean:
 	rm -rf out dist .pytest_cache
