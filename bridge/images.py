@@ -9,7 +9,7 @@ from ..core.errors import PaletteError
 
 
 def read_pixels(path) -> np.ndarray:
-    """(H, W, 4) float pixels of an image file, as stored (sRGB for 8-bit files).
+    """(H, W, 4) float pixels of an image file, top row first, as stored (sRGB for 8-bit files).
 
     The image is loaded as a temporary datablock and removed again, so reading
     a file leaves nothing behind in the blend file.
@@ -27,7 +27,8 @@ def read_pixels(path) -> np.ndarray:
             raise PaletteError(f"{os.path.basename(path)} is not an image Blender can read")
         pixels = np.empty(width * height * image.channels, dtype=np.float32)
         image.pixels.foreach_get(pixels)
-        pixels = pixels.reshape(height, width, image.channels)
+        # Blender keeps the bottom row first; photos are read top first (part heights depend on it).
+        pixels = pixels.reshape(height, width, image.channels)[::-1]
     finally:
         bpy.data.images.remove(image)
     if pixels.shape[2] == 3:

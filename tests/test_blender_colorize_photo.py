@@ -59,3 +59,16 @@ def test_a_photo_with_nothing_in_it_changes_nothing(armchair, tmp_path):
     with pytest.raises(RuntimeError, match="no such image file"):
         bpy.ops.fcol.colorize_from_photo(filepath=str(tmp_path / "missing.jpg"))
     assert _state(armchair) == before
+
+
+def test_photos_are_read_top_row_first(tmp_path):
+    from PIL import Image
+
+    from furniture_colorizer.bridge import images
+
+    top_red = np.zeros((40, 30, 3), np.uint8)
+    top_red[:10] = (255, 0, 0)
+    path = tmp_path / "top_red.png"
+    Image.fromarray(top_red).save(path)
+    pixels = images.read_pixels(path)
+    assert pixels[0, 0, 0] > 0.9 and pixels[-1, 0, 0] < 0.1

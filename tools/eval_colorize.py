@@ -1,0 +1,654 @@
+"""Evaluate "colorize by image": does the colorized model look like its reference, part by part?
+
+    .venv/bin/python tools/eval_colorize.py [--models .cache/fcol-database/models] [--limit-models N]
+        [--references-per-model K] [--photos N] [--seed S] [--report reports/colorize.json]
+
+What is measured. Every held-out model (split "test" of the labelled model
+library, its Blender mesh built straight from the NPZ arrays, no texture
+coordinates: the add-on makes its own) is colorized after K reference image
+objects of its category, drawn with a seed from the shipped database's
+training renders (source "render", split "train", two or more parts, from
+different models where there are enough). For each (model, reference) case:
+
+  1. bridge.colorize.plan_object segments the model into the reference's
+     parts (the learned classifier) once; every method below paints the same
+     segmentation, so only the swatch choice differs between them.
+  2. A label pass: each part's polygons one flat colour (Workbench, flat
+     light, no anti-aliasing, transparent film), decoded into an exact part
+     mask per pixel.
+  3. A beauty pass per method from the same camera: Cycles at RESOLUTION
+     pixels square, SAMPLES samples, OpenImageDenoise at its fast setting
+     where Blender has it, the database renders' studio (uniform grey world
+     plus a key sun from the camera's upper left, Standard view transform),
+     so a rendered part is lit like the reference renders whose palettes it
+     is compared with. The camera is the database's "front-left" view
+     (azimuth -35, elevation 18 degrees) framing the model's bounding box.
+  4. Per part, core.palette.extract_palette on the beauty pixels under that
+     part's mask, and equation 2 in CIELAB (palette_distance, the extension's
+     default space) from the reference part's palette (the query, as in
+     retrieval) to the rendered one. Parts with fewer than MIN_PART_PIXELS
+     pixels in view are left out, for every method alike (the label pass is
+     shared). The case's distance is the plain mean over its visible parts:
+     every reference part counts once, as every part is retrieved once; the
+     part-pixel-share weighted mean is reported beside it, and for the paper
+     the retrieval distance of its swatches' own palettes (no render), which
+     separates what the library offers from what rendering changes.
+
+Methods, side by side on the same cases, segmentation and camera:
+
+  paper                  plan_object + write_plan as shipped: per part the
+                         swatch of its material category nearest its palette
+  whole_object           one swatch everywhere: the swatch nearest the
+                         reference's whole-object palette, within the material
+                         category of its largest part (largest with swatches)
+  random_swatch          per part a seeded random swatch of its material category
+  random_correspondence  per-part retrieval, but segmented part i wears the
+                         swatch retrieved for reference part perm(i), perm a
+                         seeded derangement (identity where fewer than two
+                         parts have swatches; counted)
+
+A part whose material category has no swatch in the library (glass) gets
+the same flat colour under every method (write_plan's: the reference
+palette's largest bin), is measured like any other part, and takes no part
+in the baselines' random draws or permutation; the report counts such parts.
+
+"From my photo": up to --photos IKEA product crops (research photos, seeded,
+spread over their furniture categories) go through
+core.photo_parts.image_object_from_photo; found_share is the share with a
+mask and parts. Each found photo colorizes a seeded held-out model of its
+category (plan_object matches the roleless photo parts to the model's roles
+by area and height, core/photo_match.py) and is measured as above against the
+photo's part palettes, beside the same baselines. The photos and every
+render stay in a temporary folder outside the repository, deleted at the
+end; the report holds numbers only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import time
+import zlib
+from collections import Counter, defaultdict
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+sys.path.insert(0, str(ROOT / "tools" / "database"))
+import package  # noqa: E402
+
+addon = package.load()
+import render_objects as ro  # noqa: E402  (the database renders' scene, camera and label decoding)
+from photo_objects import ikea_category  # noqa: E402  (IKEA product line -> our category)
+
+from furniture_colorizer.core import photo_parts  # noqa: E402
+from furniture_colorizer.core.errors import ColorizerError  # noqa: E402
+from furniture_colorizer.core.palette import DEFAULT_SPACE, extract_palette, palette_distance  # noqa: E402
+
+COMMAND = "make eval-colorize"
+MODELS = ROOT / ".cache" / "fcol-database" / "models"
+PHOTOS = Path("/work/shared/data/photos")
+REPORT = ROOT / "reports" / "colorize.json"
+METHODS = ("paper", "whole_object", "random_swatch", "random_correspondence")
+
+# Sized so the default run (about 100 cases and 40 photos) takes well under
+# 15 minutes on two shared cores; Cycles at this size is ~0.2 s a render.
+RESOLUTION = 128
+SAMPLES = 16
+VIEW = ("front-left", -35.0, 18.0)  # the database's first view (render_objects.VIEWS[0])
+MIN_PART_PIXELS = 20  # fewer and a 5-colour palette is mostly anti-aliased edge
+MIN_REFERENCE_PARTS = 2
+DEFAULT_LIMIT_MODELS = 36
+DEFAULT_REFERENCES = 3
+DEFAULT_PHOTOS = 40
+SEED = 0
+BOOTSTRAP = 2000
+
+
+def case_rng(seed: int, *keys: str) -> np.random.Generator:
+    """A generator fixed by the seed and the case, whatever order the cases run in."""
+    return np.random.default_rng([seed, *(zlib.crc32(k.encode()) for k in keys)])
+
+
+# --- inputs ----------------------------------------------------------------------------------------------
+
+
+def held_out_models(models: Path) -> list:
+    index = json.loads((models / "index.json").read_text())
+    return sorted((r for r in index["models"] if r["split"] == "test" and (models / f"{r['id']}.npz").is_file()),
+                  key=lambda r: r["id"])
+
+
+def training_references(database) -> dict:
+    """Category -> training render image objects with two or more parts, by id."""
+    out = defaultdict(list)
+    for o in sorted(database.image_objects.values(), key=lambda o: o.id):
+        if o.source == "render" and o.split == "train" and len(o.parts) >= MIN_REFERENCE_PARTS:
+            out[o.category].append(o)
+    return out
+
+
+def pick_references(candidates: list, k: int, rng: np.random.Generator) -> list:
+    """K references, from K different training models while there are enough of them."""
+    order = [candidates[i] for i in rng.permutation(len(candidates))]
+    picked, models = [], set()
+    for o in order:
+        if len(picked) < k and o.origin.get("model") not in models:
+            picked.append(o)
+            models.add(o.origin.get("model"))
+    picked += [o for o in order if o not in picked][:k - len(picked)]
+    return picked
+
+
+def pick_models(records: list, references: dict, limit: int | None, seed: int) -> tuple:
+    """(models to run, skip reasons): categories in turn, so a limit still covers every category."""
+    skipped = Counter()
+    by_category = defaultdict(list)
+    for r in records:
+        if references.get(r["category"]):
+            by_category[r["category"]].append(r)
+        else:
+            skipped["no training reference of its category with 2+ parts"] += 1
+    rng = np.random.default_rng(seed)
+    queues = {c: [rs[i] for i in rng.permutation(len(rs))] for c, rs in sorted(by_category.items())}
+    picked = []
+    while any(queues.values()) and (limit is None or len(picked) < limit):
+        for c in sorted(queues):
+            if queues[c] and (limit is None or len(picked) < limit):
+                picked.append(queues[c].pop(0))
+    if limit is not None:
+        skipped["over --limit-models"] += sum(len(q) for q in queues.values())
+    return picked, dict(skipped)
+
+
+def ikea_photos(photos: Path, n: int, categories: set, seed: int) -> tuple:
+    """Up to n (path, category) IKEA crops of categories with a held-out model, spread over categories."""
+    entries = json.loads((photos / "ikea" / "objects.json").read_text())
+    by_category = defaultdict(list)
+    unmapped = 0
+    for e in sorted(entries, key=lambda e: e["image"]):
+        try:
+            category = ikea_category(e)
+        except KeyError:
+            unmapped += 1
+            continue
+        if category in categories:
+            by_category[category].append(photos / "ikea" / "images" / e["image"])
+    rng = np.random.default_rng(seed)
+    queues = {c: [ps[i] for i in rng.permutation(len(ps))] for c, ps in sorted(by_category.items())}
+    picked = []
+    while len(picked) < n and any(queues.values()):
+        for c in sorted(queues):
+            if queues[c] and len(picked) < n:
+                picked.append((queues[c].pop(0), c))
+    return picked, {"crops": len(entries), "unmapped": unmapped,
+                    "of_a_category_with_test_models": sum(len(v) for v in by_category.values())}
+
+
+def read_photo(path: Path) -> np.ndarray:
+    # Rows top first, as core/photo_parts.py expects (its centroid_y counts up from the bottom row).
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"), dtype=np.float64) / 255.0
+
+
+# --- the scene --------------------------------------------------------------------------------------------
+
+
+def build_scene(bpy, arrays: dict, category: str, resolution: int, samples: int):
+    """An empty scene with the model, the database's studio light and camera; returns the object."""
+    ro.reset_scene(bpy)
+    scene = bpy.context.scene
+    ro.setup_render(bpy, scene)
+    scene.render.resolution_x = scene.render.resolution_y = resolution
+    ro.setup_cycles(scene)
+    scene.cycles.samples = samples
+    obj = ro.add_mesh(bpy, arrays, None)
+    obj.fcol.category = category
+    ro.add_studio(bpy)
+    camera = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    drawn = arrays["vertices"][np.unique(arrays["triangles"])]  # unreferenced vertices would skew the frame
+    ro.place_camera(bpy, camera, bpy.data.objects["key"], drawn, VIEW[1], VIEW[2])
+    return obj
+
+
+def load_model(models: Path, record: dict) -> dict:
+    with np.load(models / f"{record['id']}.npz", allow_pickle=False) as data:
+        return {k: data[k] for k in ("vertices", "triangles")}
+
+
+def label_materials(bpy, n: int) -> list:
+    if n > len(ro.LABEL_COLOURS):
+        raise ValueError(f"{n} parts, but only {len(ro.LABEL_COLOURS)} label colours")
+    found = []
+    for k in range(n):
+        mat = bpy.data.materials.get(f"role{k}") or ro.label_material(bpy, k)
+        found.append(mat)
+    return found
+
+
+def render_labels(bpy, obj, polygon_part: np.ndarray, n_parts: int, workdir: Path) -> tuple:
+    """(part index per pixel, -1 = background; undecodable pixels) of the label pass."""
+    from furniture_colorizer.bridge import materials
+
+    materials.assign_parts(obj, polygon_part, label_materials(bpy, n_parts))
+    ro.setup_workbench(bpy.context.scene)
+    rgba = ro.render_to(bpy, workdir / "labels.png")
+    return ro.decode_labels(rgba, n_parts)
+
+
+def render_beauty(bpy, workdir: Path) -> np.ndarray:
+    """RGB floats of a Cycles render (straight alpha: edge pixels keep their surface's colour)."""
+    bpy.context.scene.render.engine = "CYCLES"
+    rgba = ro.render_to(bpy, workdir / "beauty.png")
+    return rgba[..., :3].astype(np.float64) / 255.0
+
+
+# --- the methods ------------------------------------------------------------------------------------------
+
+
+def swatches_of(library, category: str) -> list:
+    return [s for s in library.swatches if s.category == category]
+
+
+def derangement(n: int, rng: np.random.Generator) -> np.ndarray:
+    """A random permutation without fixed points (the identity when n < 2)."""
+    if n < 2:
+        return np.arange(n)
+    while True:  # rejection: about e tries on average
+        perm = rng.permutation(n)
+        if not np.any(perm == np.arange(n)):
+            return perm
+
+
+def method_materials(method: str, plan, library, rng: np.random.Generator) -> tuple:
+    """(material per part, note) of a baseline; parts without swatches keep write_plan's flat colour."""
+    from furniture_colorizer.bridge import colorize as bridge_colorize
+    from furniture_colorizer.bridge import materials
+
+    parts = plan.plans
+    mats = [bridge_colorize.part_material(p) for p in parts]  # the paper's choice, flat colours included
+    served = [k for k, p in enumerate(parts) if p.match is not None]
+    note = None
+    if method == "whole_object" and served:
+        reference = plan.image_object
+        largest = max(served, key=lambda k: reference.parts[k].area)
+        category = parts[largest].material_category
+        swatch = library.top_matches(reference.palette.colors, category, m=1, space=DEFAULT_SPACE)[0].swatch
+        mats = [materials.swatch_material(swatch) if k in served else m for k, m in enumerate(mats)]
+        note = category
+    elif method == "random_swatch":
+        for k in served:
+            pool = swatches_of(library, parts[k].material_category)
+            mats[k] = materials.swatch_material(pool[int(rng.integers(len(pool)))])
+    elif method == "random_correspondence":
+        perm = derangement(len(served), rng)
+        for i, k in enumerate(served):
+            mats[k] = materials.swatch_material(parts[served[perm[i]]].match.swatch)
+        note = "deranged" if len(served) >= 2 else "identity"
+    return mats, note
+
+
+def paint(obj, plan, method: str, library, rng: np.random.Generator):
+    from furniture_colorizer.bridge import colorize as bridge_colorize
+    from furniture_colorizer.bridge import materials
+
+    if method == "paper":
+        bridge_colorize.write_plan(obj, plan)  # as shipped
+        return None
+    mats, note = method_materials(method, plan, library, rng)
+    materials.assign_parts(obj, plan.polygon_part, mats)
+    return note
+
+
+# --- measuring --------------------------------------------------------------------------------------------
+
+
+def part_palettes(rgb: np.ndarray, labels: np.ndarray, parts: list, seed: int = SEED) -> list:
+    """The rendered palette of each part, from the beauty pixels under its label mask."""
+    return [extract_palette(rgb[labels == k], seed=seed) for k in parts]
+
+
+def part_distances(references: list, palettes: list, space: str = DEFAULT_SPACE) -> list:
+    """Equation 2 from each reference part's palette (the query) to its rendered palette."""
+    return [palette_distance(np.asarray(r), p.colors, space) for r, p in zip(references, palettes)]
+
+
+def evaluate_case(bpy, obj, category: str, reference, library, *, seed: int, workdir: Path,
+                  methods=METHODS, case_key: str = "") -> dict:
+    """One model colorized after one reference with every method: per-part and mean distances."""
+    from furniture_colorizer.bridge import colorize as bridge_colorize
+
+    plan = bridge_colorize.plan_object(obj, category, reference, library=library, seed=seed)
+    n_parts = len(plan.plans)
+    labels, invalid = render_labels(bpy, obj, plan.polygon_part, n_parts, workdir)
+    pixels = np.bincount(labels[labels >= 0], minlength=n_parts)
+    visible = [k for k in range(n_parts) if pixels[k] >= MIN_PART_PIXELS]
+    case = {
+        "reference": reference.id,
+        "parts": n_parts,
+        "parts_segmented": int(len(np.unique(plan.component_part))),
+        "parts_decoded": int(np.count_nonzero(pixels)),
+        "visible_parts": len(visible),
+        "flat_parts": sum(1 for k in visible if plan.plans[k].match is None),
+        "undecodable_pixels": int(invalid),
+        "part_pixels": [int(pixels[k]) for k in range(n_parts)],
+        "methods": {},
+    }
+    if not visible:
+        return case
+    # Equation 2 of the chosen swatches' own palettes, before any rendering: what the library can offer.
+    served = [plan.plans[k].match.distance for k in visible if plan.plans[k].match is not None]
+    case["retrieval_distance"] = float(np.mean(served)) if served else None
+    share = pixels[visible] / pixels[visible].sum()
+    refs = [plan.plans[k].reference for k in visible]
+    for method in methods:
+        rng = case_rng(seed, method, case_key or obj.name, reference.id)
+        note = paint(obj, plan, method, library, rng)
+        palettes = part_palettes(render_beauty(bpy, workdir), labels, visible, seed)
+        d = part_distances(refs, palettes)
+        case["methods"][method] = {"distance": float(np.mean(d)), "weighted": float(np.dot(share, d)),
+                                   "part_distances": [round(x, 3) for x in d]}
+        if note:
+            case["methods"][method]["note"] = note
+    return case
+
+
+# --- summaries --------------------------------------------------------------------------------------------
+
+
+def bootstrap_ci(values: np.ndarray, seed: int) -> list | None:
+    if len(values) < 2:
+        return None
+    rng = np.random.default_rng(seed)
+    means = values[rng.integers(len(values), size=(BOOTSTRAP, len(values)))].mean(axis=1)
+    return [round(float(x), 2) for x in np.percentile(means, [2.5, 97.5])]
+
+
+def summarise(cases: list, methods=METHODS, seed: int = SEED) -> dict:
+    """Per method the mean over cases, and the paper's margin over each baseline (baseline - paper)."""
+    scored = [c for c in cases if all(m in c["methods"] for m in methods)]
+    out = {}
+    for m in methods:
+        d = np.array([c["methods"][m]["distance"] for c in scored])
+        w = np.array([c["methods"][m]["weighted"] for c in scored])
+        out[m] = {"mean_palette_distance": round(float(d.mean()), 3) if len(d) else None,
+                  "ci95": bootstrap_ci(d, seed),
+                  "pixel_weighted_mean_palette_distance": round(float(w.mean()), 3) if len(w) else None,
+                  "cases": len(d)}
+    if "paper" not in methods or not scored:
+        return out
+    retrieval = [c["retrieval_distance"] for c in scored if c.get("retrieval_distance") is not None]
+    if retrieval:
+        out["paper"]["mean_retrieval_distance"] = round(float(np.mean(retrieval)), 3)
+    paper = np.array([c["methods"]["paper"]["distance"] for c in scored])
+    for m in methods:
+        if m == "paper":
+            continue
+        base = np.array([c["methods"][m]["distance"] for c in scored])
+        gap = base - paper
+        out[m]["paper_margin"] = {
+            "absolute": round(float(gap.mean()), 3),
+            "relative": round(float(gap.mean() / base.mean()), 4) if base.mean() > 0 else None,
+            "ci95": bootstrap_ci(gap, seed),
+            "paper_better_share": round(float(np.mean(gap > 0)), 3),
+        }
+    if "random_correspondence" in methods:
+        out["random_correspondence"]["identity_cases"] = sum(
+            1 for c in scored if c["methods"]["random_correspondence"].get("note") == "identity")
+    return out
+
+
+def by_category(cases: list, methods=METHODS) -> dict:
+    groups = defaultdict(list)
+    for c in cases:
+        if all(m in c["methods"] for m in methods):
+            groups[c["category"]].append(c)
+    return {cat: {"cases": len(cs), **{m: round(float(np.mean([c["methods"][m]["distance"] for c in cs])), 2)
+                                       for m in methods}}
+            for cat, cs in sorted(groups.items())}
+
+
+# --- the runs ---------------------------------------------------------------------------------------------
+
+
+def run_models(bpy, models: Path, picked: list, references: dict, k: int, library, seed: int, workdir: Path,
+               failures: Counter, log=print) -> list:
+    cases = []
+    for n, record in enumerate(picked, 1):
+        t0 = time.time()
+        arrays = load_model(models, record)
+        obj = build_scene(bpy, arrays, record["category"], RESOLUTION, SAMPLES)
+        refs = pick_references(references[record["category"]], k, case_rng(seed, "references", record["id"]))
+        for ref in refs:
+            try:
+                case = evaluate_case(bpy, obj, record["category"], ref, library, seed=seed, workdir=workdir,
+                                     case_key=record["id"])
+            except ColorizerError as exc:  # counted: one unusable case never stops the evaluation
+                failures[type(exc).__name__] += 1
+                log(f"  {ref.id}: {exc}")
+                continue
+            cases.append({"model": record["id"], "category": record["category"], **case})
+        mine = [c for c in cases if c["model"] == record["id"] and c["methods"]]
+        line = "  ".join(f"{m} {np.mean([c['methods'][m]['distance'] for c in mine]) if mine else math.nan:6.1f}"
+                         for m in METHODS)
+        log(f"[{n}/{len(picked)}] {record['id']} ({record['category']}, {len(refs)} refs, "
+            f"{time.time() - t0:.1f} s): {line}")
+    return cases
+
+
+def run_photos(bpy, models: Path, records: list, photos: list, library, seed: int, workdir: Path,
+               log=print) -> tuple:
+    """(cases of the found photos, reasons the others were not found, found ones that failed to colorize)."""
+    by_category = defaultdict(list)
+    for r in records:
+        by_category[r["category"]].append(r)
+    found, reasons, failures = [], Counter(), Counter()
+    for n, (path, category) in enumerate(photos, 1):
+        t0 = time.time()
+        try:
+            reference = photo_parts.image_object_from_photo(read_photo(path), category, name=f"photo{n}", seed=seed)
+        except photo_parts.PhotoObjectError as exc:
+            reasons[exc.reason] += 1
+            log(f"[photo {n}/{len(photos)}] {category}: not found ({exc.reason})")
+            continue
+        found.append((n, category, reference))
+        log(f"[photo {n}/{len(photos)}] {category}: {len(reference.parts)} parts ({time.time() - t0:.1f} s)")
+    # One scene per model: the photos of a category share a few seeded held-out models.
+    assigned = defaultdict(list)
+    for n, category, reference in found:
+        options = by_category[category]
+        record = options[int(case_rng(seed, "photo-model", str(n)).integers(len(options)))]
+        assigned[record["id"]].append((record, n, reference))
+    cases = []
+    for model_id in sorted(assigned):
+        record = assigned[model_id][0][0]
+        obj = build_scene(bpy, load_model(models, record), record["category"], RESOLUTION, SAMPLES)
+        for _, n, reference in assigned[model_id]:
+            try:
+                case = evaluate_case(bpy, obj, record["category"], reference, library, seed=seed, workdir=workdir,
+                                     case_key=f"photo{n}")
+            except ColorizerError as exc:
+                failures[type(exc).__name__] += 1
+                log(f"  photo {n} on {model_id}: {exc}")
+                continue
+            case.pop("reference")  # a photo's name stays out of the report
+            cases.append({"model": record["id"], "category": record["category"], "photo_parts": case["parts"],
+                          **case})
+    return cases, dict(reasons), dict(failures)
+
+
+def print_table(report: dict) -> None:
+    methods, photo = report["methods"], report["photo"]
+    print(f"\nColorize by image: {report['counts']['cases']} cases ({report['counts']['models']} held-out models x "
+          f"up to {report['counts']['references_per_model']} training references), Cycles "
+          f"{RESOLUTION}x{RESOLUTION}, {SAMPLES} samples; mean equation-2 distance (CIELAB) per part, lower is better")
+    print(f"{'method':24s}{'distance':>10s}{'95% CI':>18s}{'margin':>9s}{'relative':>10s}{'paper wins':>12s}")
+    for m in METHODS:
+        row = methods[m]
+        ci = row.get("ci95")
+        ci = f"{ci[0]:.1f}-{ci[1]:.1f}" if ci else "-"
+        margin = row.get("paper_margin", {})
+        print(f"{m:24s}{row['mean_palette_distance'] or math.nan:10.1f}{ci:>18s}"
+              + (f"{margin['absolute']:9.1f}{margin['relative']:10.1%}{margin['paper_better_share']:12.0%}"
+                 if margin else ""))
+    retrieval = methods["paper"].get("mean_retrieval_distance")
+    if retrieval is not None:
+        print(f"(paper, the chosen swatches' own palettes before rendering: {retrieval:.1f})")
+    print(f"\nFrom my photo: {photo['found']}/{photo['tried']} IKEA crops found (found_share "
+          f"{photo['found_share']}), {photo['cases']} colorized")
+    for m in METHODS:
+        row = photo["methods"].get(m)
+        if row and row["mean_palette_distance"] is not None:
+            margin = row.get("paper_margin", {})
+            print(f"  {m:22s}{row['mean_palette_distance']:10.1f}"
+                  + (f"   margin {margin['absolute']:6.1f} ({margin['relative']:.1%})" if margin else ""))
+    print(f"\n{report['seconds']} s; command: {report['command']}")
+
+
+def evaluate(args, log=print) -> dict:
+    import bpy
+
+    from furniture_colorizer.bridge import colorize as bridge_colorize
+    from furniture_colorizer.bridge import library as bridge_library
+    from furniture_colorizer.bridge import render as bridge_render
+
+    start = time.time()
+    database = bridge_colorize.get_database()
+    library = bridge_library.get_library()
+    references = training_references(database)
+    records = held_out_models(args.models)
+    if args.only:
+        records = [r for r in records if r["id"] in set(args.only)]
+    picked, skipped = pick_models(records, references, args.limit_models, args.seed)
+    workdir = Path(tempfile.mkdtemp(prefix="fcol-eval-colorize-"))  # outside the repository, removed below
+    try:
+        failures = Counter()
+        cases = run_models(bpy, args.models, picked, references, args.references_per_model, library, args.seed,
+                           workdir, failures, log)
+        model_seconds = time.time() - start
+        photo_cases, reasons, photo_failures, photo_counts = [], {}, {}, {}
+        photos = []
+        if args.photos > 0 and (args.photo_dir / "ikea" / "objects.json").is_file():
+            photos, photo_counts = ikea_photos(args.photo_dir, args.photos, {r["category"] for r in records},
+                                               args.seed)
+            photo_cases, reasons, photo_failures = run_photos(bpy, args.models, records, photos, library, args.seed,
+                                                              workdir, log)
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+        ro.reset_scene(bpy)
+    tried = len(photos)
+    found = tried - sum(reasons.values())
+    photo_summary = summarise(photo_cases, seed=args.seed) if photo_cases else {m: {"mean_palette_distance": None}
+                                                                              for m in METHODS}
+    visible = sum(c["visible_parts"] for c in cases)
+    report = {
+        "command": COMMAND,
+        "argv": sys.argv[1:],
+        "measure": ("equation 2 (core.palette.palette_distance, CIELAB) from each reference part's palette to the "
+                    "palette extracted from the beauty render under that part's label mask; plain mean over the "
+                    f"case's parts with >= {MIN_PART_PIXELS} pixels in view, then mean over cases; lower is better; "
+                    "margins are baseline minus paper (positive: the paper's method is nearer the reference)"),
+        "methods": summarise(cases, seed=args.seed),
+        "photo": {
+            "found_share": round(found / tried, 3) if tried else None,
+            "mean_palette_distance": photo_summary["paper"]["mean_palette_distance"],
+            "tried": tried,
+            "found": found,
+            "not_found": reasons,
+            "cases": len(photo_cases),
+            "cases_failed": photo_failures,
+            "models": len({c["model"] for c in photo_cases}),
+            "parts_per_photo": dict(sorted(Counter(str(c["photo_parts"]) for c in photo_cases).items())),
+            "methods": photo_summary,
+            "by_category": by_category(photo_cases),
+            "source": "IKEA product crops (research use): numbers only, nothing of the photos is stored",
+            **({"pool": photo_counts} if photo_counts else {}),
+        },
+        "counts": {
+            "models": len(picked),
+            "models_skipped": skipped,
+            "references_per_model": args.references_per_model,
+            "references": len({c["reference"] for c in cases}),
+            "cases": len(cases),
+            "cases_scored": sum(1 for c in cases if c["methods"]),
+            "cases_failed": dict(failures),
+            "categories": dict(sorted(Counter(r["category"] for r in picked).items())),
+            "parts": sum(c["parts"] for c in cases),
+            "parts_segmented": sum(c["parts_segmented"] for c in cases),
+            "visible_parts": visible,
+            "flat_colour_parts": sum(c["flat_parts"] for c in cases),
+            "undecodable_label_pixels": sum(c["undecodable_pixels"] for c in cases),
+        },
+        "by_category": by_category(cases),
+        "settings": {
+            "engine": "CYCLES (CPU)",
+            "resolution": [RESOLUTION, RESOLUTION],
+            "samples": SAMPLES,
+            "denoise": "OpenImageDenoise, fast quality" if bridge_render._has_oidn() else "none (no OIDN)",
+            "label_pass": "BLENDER_WORKBENCH, flat light, no anti-aliasing",
+            "camera": {"view": VIEW[0], "azimuth": VIEW[1], "elevation": VIEW[2],
+                       "framing": "the database renders' (tools/database/render_objects.py)"},
+            "light": "the database renders' studio: grey world 0.55 + key sun 1.5, Standard view transform",
+            "weights": "plain mean over visible parts (pixel-share weighted mean reported beside it)",
+            "min_part_pixels": MIN_PART_PIXELS,
+            "space": DEFAULT_SPACE,
+            "flat_colour_parts": "parts of a material category without swatches wear write_plan's flat colour "
+                                 "under every method and are measured like the others",
+            "seed": args.seed,
+            "database": "database/ (shipped): training render image objects with >= 2 parts as references",
+        },
+        "seconds": round(time.time() - start, 1),
+        "seconds_models": round(model_seconds, 1),
+        "cases": cases,
+    }
+    return report
+
+
+def parse(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--models", type=Path, default=MODELS, help="the labelled model library")
+    parser.add_argument("--limit-models", type=int, default=DEFAULT_LIMIT_MODELS,
+                        help="held-out models to run, categories in turn (0: all)")
+    parser.add_argument("--references-per-model", type=int, default=DEFAULT_REFERENCES)
+    parser.add_argument("--photos", type=int, default=DEFAULT_PHOTOS, help="IKEA crops to try (0: none)")
+    parser.add_argument("--photo-dir", type=Path, default=PHOTOS)
+    parser.add_argument("--only", nargs="*", help="these test model ids only")
+    parser.add_argument("--seed", type=int, default=SEED)
+    parser.add_argument("--report", type=Path, default=REPORT)
+    args = parser.parse_args(argv)
+    if args.limit_models == 0:
+        args.limit_models = None
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse(argv)
+    if not (args.models / "index.json").is_file():
+        print(f"error: no model library at {args.models} (make models)", file=sys.stderr)
+        return 2
+    addon.register()
+    try:
+        report = evaluate(args, log=lambda line: print(line, flush=True))
+    finally:
+        addon.unregister()
+    args.report.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.report.with_name(f".{args.report.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(report, indent=1) + "\n")
+    os.replace(tmp, args.report)
+    print_table(report)
+    print(f"report: {args.report}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
