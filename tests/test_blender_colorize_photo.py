@@ -72,3 +72,23 @@ def test_photos_are_read_top_row_first(tmp_path):
     Image.fromarray(top_red).save(path)
     pixels = images.read_pixels(path)
     assert pixels[0, 0, 0] > 0.9 and pixels[-1, 0, 0] < 0.1
+
+
+def test_a_one_component_object_and_a_reference_with_more_parts_than_components(empty_scene):
+    import json
+
+    from furniture_colorizer.bridge import colorize, library
+
+    bpy.ops.mesh.primitive_cube_add()
+    cube = bpy.context.active_object
+    cube.fcol.category = "sofa"
+    db = colorize.get_database()
+    image = max((o for o in db.image_objects.values() if o.category == "sofa" and o.source == "render"),
+                key=lambda o: len(o.parts))
+    assert len(image.parts) >= 3
+    report = colorize.colorize_object(cube, "sofa", image, library=library.get_library())
+    json.dumps(report)  # JSON-able
+    indices = np.empty(len(cube.data.polygons), dtype=np.int32)
+    cube.data.polygons.foreach_get("material_index", indices)
+    assert len(set(indices.tolist())) == 1  # one component: one part, whichever wins
+    assert len(cube.material_slots) == len(image.parts)
