@@ -95,6 +95,23 @@ LIBRARIES = {
     "Default": ("default", "GPL-2.0-or-later OR CC-BY-3.0"),
 }
 
+BLENDSWAP_ATTRIBUTION = re.compile(r"Creative Commons Attribution (\d\.\d)")
+
+
+def model_licence(library: str, obj_path: Path) -> str:
+    """The catalog's licence, unless the model's own Blend Swap licence file says otherwise.
+
+    Two models of the "CC-0" Blend Swap catalog (winchesterArmchair and
+    winchesterSofa) carry licence files saying Creative Commons Attribution 3.0.
+    """
+    for licence_file in sorted(obj_path.parent.glob("*LICENSE*")):
+        text = licence_file.read_text(encoding="utf-8", errors="replace")
+        found = BLENDSWAP_ATTRIBUTION.search(text)
+        if found:
+            return f"CC-BY-{found.group(1)}"
+    return LIBRARIES[library][1]
+
+
 # The test set is whole catalogs, so no designer's style, modelling habits or
 # naming language leaks from training into testing. BlendSwap-CC-BY (many
 # designers, English names) and KatorLegaz (one studio, English names) hold
@@ -1048,7 +1065,7 @@ def build_model(sh3d: Path, entry: Entry, category: str, overrides: dict) -> tup
     record = {
         "id": entry.id, "catalog": entry.library, "catalog_index": entry.index, "catalog_name": entry.name,
         "sh3d_category": entry.sh3d_category, "category": category, "creator": entry.creator,
-        "licence": LIBRARIES[entry.library][1], "source": _relative(model_path(sh3d, entry), sh3d),
+        "licence": model_licence(entry.library, model_path(sh3d, entry)), "source": _relative(model_path(sh3d, entry), sh3d),
         "split": "test" if entry.library in TEST_CATALOGS else "train",
         "size_m": [round(entry.width / 100, 4), round(entry.depth / 100, 4), round(entry.height / 100, 4)],
         "n_vertices": int(len(vertices)), "n_triangles": n_tri, "n_components": n_components,
