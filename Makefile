@@ -69,6 +69,12 @@ eval-seg: models
 eval-colorize: models
 	$(PY) tools/eval_colorize.py
 
+# Fits the "Recommend scheme" model (database/scheme_model: the GMMs of the
+# paper's section 5.2) on the bundled database, measures its pair term and sampler.
+.PHONY: scheme-model
+scheme-model: setup
+	$(PY) tools/train_scheme_model.py --evaluate-sampler
+
 zip: setup
 	mkdir -p dist
 	$(PY) $(BLENDER_EXT) build --source-dir . --output-dir dist
