@@ -75,6 +75,12 @@ eval-colorize: models
 scheme-model: setup
 	$(PY) tools/train_scheme_model.py --evaluate-sampler
 
+# Recommend scheme (paper section 5.2): sampler vs exact optimum, the E_C ablation, time per scene in
+# Blender: reports/recommend.json.
+.PHONY: eval-recommend
+eval-recommend: setup
+	$(PY) tools/eval_recommend.py
+
 zip: setup
 	mkdir -p dist
 	$(PY) $(BLENDER_EXT) build --source-dir . --output-dir dist

@@ -211,7 +211,50 @@ def bench_colorize(repeats):
     }
 
 
-BENCHES = {"palette": bench_palette, "segment": bench_segment, "colorize": bench_colorize}
+def bench_recommend(repeats):
+    """Recommend scheme's MRF on the sample scenes (samples/scenes), warm, no Blender.
+
+    recommend_scene_s: per scene, the median of build_problem + sample (the
+    shipped sampler, seed 0) for the scene's furniture nodes (every image
+    object of the node's category is a state) and one theme, after a first
+    run that fills the model's energy cache; the first run is beside it.
+    """
+    from furniture_colorizer.core import mrf
+    from furniture_colorizer.core import scheme_model as sm
+    from furniture_colorizer.core.database import Database
+
+    db = Database.load(ROOT / "database")
+    model = sm.SchemeModel.load(ROOT / "database" / "scheme_model")
+    have = {o.category for o in db.image_objects.values()}
+    theme = np.array([[0.15, 0.27, 0.33], [0.16, 0.62, 0.56], [0.91, 0.77, 0.42], [0.96, 0.64, 0.38],
+                      [0.91, 0.44, 0.32]])
+    warm, first, nodes, states = {}, {}, {}, {}
+    for path in sorted((ROOT / "samples" / "scenes").glob("*/scene.json")):
+        scene = path.parent.name
+        cats = [o["category"] for o in json.loads(path.read_text())["objects"] if o["category"] in have]
+
+        def once():
+            start = time.perf_counter()
+            sp = sm.build_problem(model, db, cats, theme)
+            mrf.sample(sp.problem, seed=0, top_k=10)
+            return time.perf_counter() - start, sp
+
+        model.clear_cache()
+        first[scene], sp = once()
+        warm[scene] = round(statistics.median(once()[0] for _ in range(max(1, repeats))), 4)
+        first[scene] = round(first[scene], 4)
+        nodes[scene] = len(cats)
+        states[scene] = int(sum(len(s) for s in sp.states))
+    return {
+        "recommend_scene_s": warm,
+        "recommend_scene_first_s": first,
+        "recommend_scene_nodes": nodes,
+        "recommend_scene_states": states,
+    }
+
+
+BENCHES = {"palette": bench_palette, "segment": bench_segment, "colorize": bench_colorize,
+           "recommend": bench_recommend}
 
 
 def main(argv=None):
