@@ -76,6 +76,31 @@ def _search_records(self, context, edit_text):
     return previews.search_records(self, context, edit_text)
 
 
+_preset_items_alive = []  # Blender needs the items of a dynamic enum kept alive by Python
+
+
+def _theme_preset_items(self, context):
+    from .bridge import recommend
+
+    items = [("NONE", "Choose a preset", "Pick a preset theme (database/themes/presets.json)")]
+    for k, theme in enumerate(recommend.preset_themes()):
+        items.append((theme["id"], theme["name"], " ".join(theme["colors"]), k + 1))
+    _preset_items_alive[:] = items
+    return _preset_items_alive
+
+
+def _theme_preset_update(self, context):
+    # Picking a preset sets the five colours (fcol.theme_from_preset does the same, with a report).
+    from .bridge import recommend
+    from .core.errors import ColorizerError
+
+    if self.theme_preset not in ("", "NONE"):
+        try:
+            self.set_theme(recommend.preset_theme(self.theme_preset)["rgb"])
+        except ColorizerError:
+            pass
+
+
 def _theme_color(index):
     return FloatVectorProperty(
         name=f"Colour {index + 1}",
@@ -85,6 +110,16 @@ def _theme_color(index):
         max=1.0,
         default=tuple(palette.parse_hex(DEFAULT_THEME[index])),
     )
+
+
+class FCOL_PG_scheme_sample(bpy.types.PropertyGroup):
+    """One sample of the last "Recommend Scheme", ranked by energy."""
+
+    energy: FloatProperty(name="Energy", description="E = E_D + beta E_S + gamma E_C (lower is better)")
+    e_d: FloatProperty(name="E_D", description="Data term: how common each object's colours are")
+    e_s: FloatProperty(name="E_S", description="Smoothness term: how common the pairs' colour combinations are")
+    e_c: FloatProperty(name="E_C", description="Theme term: distance of the scene's colours to the theme")
+    choice: StringProperty(name="Choice", description="JSON: object name -> image object id (or CURRENT)")
 
 
 class FCOL_PG_settings(bpy.types.PropertyGroup):
@@ -165,6 +200,25 @@ class FCOL_PG_settings(bpy.types.PropertyGroup):
         description="What the last scene by example did: which objects followed which reference, which kept "
                     "their materials",
     )
+
+    theme_preset: EnumProperty(
+        name="Preset theme",
+        description="Set the five theme colours to a preset theme",
+        items=_theme_preset_items,
+        update=_theme_preset_update,
+    )
+    scheme_beta: FloatProperty(name="Beta", default=1.0, min=0.0, soft_max=10.0,
+                               description="Weight of the smoothness term E_S (paper: 1)")
+    scheme_gamma: FloatProperty(name="Gamma", default=10.0, min=0.0, soft_max=50.0,
+                                description="Weight of the theme term E_C (paper: 10; 0 ignores the theme)")
+    scheme_seed: IntProperty(name="Seed", default=0, min=0, description="Seed of the MCMC sampler")
+    scheme_count: IntProperty(name="Samples", default=10, min=1, max=50,
+                              description="How many of the best distinct samples to keep")
+    scheme_max_seconds: FloatProperty(name="Max time", default=20.0, min=0.1, soft_max=120.0, subtype="TIME_ABSOLUTE",
+                                      unit="TIME_ABSOLUTE", description="Stop sampling after this many seconds")
+    scheme_samples: CollectionProperty(type=FCOL_PG_scheme_sample)
+    scheme_applied: IntProperty(name="Applied sample", default=-1, description="Which stored sample is applied")
+    scheme_summary: StringProperty(name="Last recommendation", description="What the last recommendation did")
 
     def theme(self):
         return [tuple(getattr(self, f"color_{i + 1}")) for i in range(palette.PALETTE_SIZE)]
@@ -250,6 +304,12 @@ class FCOL_PG_object(bpy.types.PropertyGroup):
         default=False,
         description="Leave this object out of colorize by image and scene by example",
     )
+    scheme_lock: BoolProperty(
+        name="Lock",
+        default=False,
+        description="Keep this object as it is when recommending a scheme (on its image object if colorized by "
+                    "one, else on its current materials); the others are re-optimised around it",
+    )
     colorized_by: StringProperty(
         name="Colorized by",
         description="The image object the object's parts follow (empty: not colorized by image)",
@@ -271,7 +331,8 @@ class FCOL_PG_object(bpy.types.PropertyGroup):
                     and all(slot.is_part for slot in self.slots))
 
 
-classes = (FCOL_PG_settings, FCOL_PG_alternative, FCOL_PG_component, FCOL_PG_slot, FCOL_PG_original_slot,
+classes = (FCOL_PG_scheme_sample, FCOL_PG_settings, FCOL_PG_alternative, FCOL_PG_component, FCOL_PG_slot,
+           FCOL_PG_original_slot,
            FCOL_PG_object)
 
 

@@ -2,8 +2,8 @@
 
 import bpy
 
-from . import colorize, colorize_photo, retexture, theme
+from . import colorize, colorize_photo, recommend, retexture, theme
 
-classes = (*theme.classes, *retexture.classes, *colorize.classes, *colorize_photo.classes)
+classes = (*theme.classes, *retexture.classes, *colorize.classes, *colorize_photo.classes, *recommend.classes)
 
 register, unregister = bpy.utils.register_classes_factory(classes)

@@ -2,8 +2,8 @@
 
 import bpy
 
-from . import colorize
+from . import colorize, recommend
 
-classes = colorize.classes
+classes = (*colorize.classes, *recommend.classes)
 
 register, unregister = bpy.utils.register_classes_factory(classes)

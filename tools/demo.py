@@ -5,7 +5,11 @@
 
 Builds the sample living room (CC0 Sweet Home 3D models, samples/room), runs
 "Retexture by Theme" on every object through the extension's own operator,
-renders the result and prints where the image is.
+renders the result and prints where the image is. Then (--no-recommend to
+skip) it builds the sample scene sharing the most categories with a database
+scene record twice: once with "Recommend Scheme" from the theme
+(out/demo_recommend.png), once colorized by that record with "Scene by
+Example" (out/demo_by_example.png), both 320x240 at 16 samples.
 """
 
 import argparse
@@ -35,6 +39,8 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--library", default="", help="a texture library folder (default: the bundled one)")
     parser.add_argument("--before", action="store_true", help="also render the room before retexturing")
+    parser.add_argument("--no-recommend", action="store_true",
+                        help="skip the recommended scheme / scene by example renders")
     args = parser.parse_args(script_args(sys.argv if argv is None else argv))
 
     import bpy
@@ -68,8 +74,69 @@ def main(argv=None):
         total = time.perf_counter() - start
         print(f"room built and retextured in {prepared:.1f} s, rendered in {total - prepared:.1f} s")
         print(f"rendered room: {out.resolve()}")
+        if not args.no_recommend:
+            recommend_and_by_example(args, out.parent)
     finally:
         addon.unregister()
+
+
+def _pick_scene_and_record():
+    """(sample scene path, scene record id): the pair sharing the most categories (ties: the first by name)."""
+    import json
+
+    from furniture_colorizer.bridge import colorize
+
+    db = colorize.get_database()
+    best = None
+    for path in sorted((ROOT / "samples" / "scenes").glob("*/scene.json")):
+        cats = {o["category"] for o in json.loads(path.read_text())["objects"]}
+        for record in sorted(db.scene_records.values(), key=lambda r: r.id):
+            shared = len({db.image_objects[i].category for i in record.objects} & cats)
+            if best is None or shared > best[0]:
+                best = (shared, len(cats), path, record.id)
+    return best
+
+
+def _build(scene_path):
+    import bpy
+
+    from furniture_colorizer.bridge import scene_builder
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    objects = scene_builder.build_room(scene_path)
+    for obj in bpy.context.view_layer.objects:
+        obj.select_set(obj in objects)
+    bpy.context.view_layer.objects.active = objects[0]
+    bpy.ops.fcol.guess_object_categories()
+    for obj in bpy.context.view_layer.objects:
+        obj.select_set(False)  # nothing selected: the operators work on the whole scene
+    return objects
+
+
+def recommend_and_by_example(args, out_dir):
+    """One sample scene recommended from the theme, and the same scene colorized by a scene record."""
+    import bpy
+
+    from furniture_colorizer.bridge import render
+
+    start = time.perf_counter()
+    shared, total, scene_path, record = _pick_scene_and_record()
+    print(f"scheme demo: {scene_path.parent.name} ({total} categories), scene record {record} "
+          f"({shared} shared)")
+    _build(scene_path)
+    settings = bpy.context.scene.fcol
+    bpy.ops.fcol.theme_from_hex(codes=args.theme)
+    settings.scheme_seed = args.seed
+    bpy.ops.fcol.recommend_scheme()
+    print(f"  recommended: {settings.scheme_summary}")
+    recommended = render.render_still(out_dir / "demo_recommend.png", resolution=(320, 240), samples=16)
+    _build(scene_path)
+    bpy.ops.fcol.scene_by_example(record=record)
+    print(f"  by example: {bpy.context.scene.fcol.scene_summary}")
+    by_example = render.render_still(out_dir / "demo_by_example.png", resolution=(320, 240), samples=16)
+    print(f"recommended and by-example scenes in {time.perf_counter() - start:.1f} s")
+    print(f"recommended scheme: {Path(recommended).resolve()}")
+    print(f"colorized by example: {Path(by_example).resolve()}")
 
 
 if __name__ == "__main__":

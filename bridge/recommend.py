@@ -1,0 +1,332 @@
+"""Recommend a colour scheme for a whole scene (paper section 5.2): the MRF over the scene's objects.
+
+    nodes, skipped = scene_nodes(objects, db)         # which objects take part, and why the others don't
+    result = recommend(nodes, theme, db=db, model=model, locks={"Bed": "CURRENT"})
+    plans = apply_sample(result["samples"][1], nodes, lib, settings)   # plans all, then writes all
+
+Every categorised, not ignored mesh object whose category has image objects
+in the database is a node; its states are the database's image objects of
+its category (core/scheme_model.build_problem), and core/mrf.sample returns
+the distinct configurations of lowest E = E_D + beta E_S + gamma E_C.
+
+The database has no image objects of some categories (wall, floor): such
+objects are no node, keep their materials, and are reported as skipped.
+
+Locks (the paper's interactive refinement): {object name: image object id}
+keeps the object on that image object, {object name: "CURRENT"} keeps it on
+the palette of its current look (current_palette below); the other objects
+are re-optimised around the locked ones.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..core import mrf
+from ..core import scheme_model as sm
+from ..core.errors import ColorizerError, PaletteError
+from ..core.palette import PALETTE_SIZE
+from . import colorize
+
+CURRENT = "CURRENT"
+# Bounds of one recommendation: the sampler stops on its own when the best
+# energy is stable (core/mrf.PATIENCE sweeps), else at these caps.
+MAX_SWEEPS = 400
+MAX_SECONDS = 20.0
+
+
+@dataclass(frozen=True)
+class Node:
+    name: str       # the Blender object's name
+    category: str
+
+
+_models: dict = {}
+
+
+def get_model(settings=None) -> sm.SchemeModel:
+    """The scheme model beside the database in use (database/scheme_model), loaded once per folder."""
+    folder = colorize.database_root(settings) / "scheme_model"
+    index = folder / sm.INDEX
+    try:
+        stamp = index.stat().st_mtime_ns
+    except OSError:
+        raise ColorizerError(f"The database has no scheme model ({folder}): run tools/train_scheme_model.py") from None
+    cached = _models.get(str(folder))
+    if cached is None or cached[0] != stamp:
+        _models[str(folder)] = (stamp, sm.SchemeModel.load(folder))
+    return _models[str(folder)][1]
+
+
+# --- which objects take part ------------------------------------------------------------
+
+def scene_nodes(objects, db) -> tuple[list[Node], list[str]]:
+    """(nodes, skipped): the objects that are MRF nodes, by name, and why each other one is not."""
+    with_objects = {o.category for o in db.image_objects.values()}
+    nodes, skipped = [], []
+    for obj in sorted(objects, key=lambda o: o.name):
+        if obj.type != "MESH":
+            continue
+        if obj.fcol.ignore:
+            skipped.append(f"{obj.name} (set to be ignored)")
+            continue
+        category = colorize.object_category(obj)
+        if category is None:
+            skipped.append(f"{obj.name} (no furniture category)")
+            continue
+        if category not in with_objects:
+            skipped.append(f"{obj.name} (the database has no image objects of {category}: materials kept)")
+            continue
+        if len(obj.data.polygons) == 0:
+            skipped.append(f"{obj.name} (mesh without faces)")
+            continue
+        if obj.library is not None or obj.data.library is not None:
+            skipped.append(f"{obj.name} (linked from a library)")
+            continue
+        nodes.append(Node(obj.name, category))
+    return nodes, skipped
+
+
+def lock_of(obj, db) -> str:
+    """What a locked object is kept on: the image object it is colorized by, else its current materials."""
+    ident = obj.fcol.colorized_by
+    found = db.image_objects.get(ident) if ident else None
+    if found is not None and found.category == colorize.object_category(obj):
+        return ident
+    return CURRENT
+
+
+def current_palette(obj, library=None) -> np.ndarray:
+    """The (5, 3) sRGB palette of the object's current look.
+
+    Every material slot contributes colours weighted by the area of its
+    polygons: a slot showing a library swatch (recorded in obj.fcol.slots)
+    its swatch palette (each colour by its share), any other slot the colour
+    it looks (bridge.slots.slot_color: texture mean, else base colour). The
+    five heaviest colours, largest first, are the palette; with fewer than
+    five the heaviest repeat in order. No material at all: mid grey.
+    """
+    from . import slots as bridge_slots
+
+    mesh = obj.data
+    n = len(mesh.polygons)
+    areas = np.empty(n, dtype=np.float64)
+    mesh.polygons.foreach_get("area", areas)
+    indices = np.empty(n, dtype=np.int32)
+    mesh.polygons.foreach_get("material_index", indices)
+    records = obj.fcol.slots
+    colours, weights = [], []
+    for s, slot in enumerate(obj.material_slots):
+        area = float(areas[indices == s].sum())
+        if area <= 0:
+            continue
+        swatch = None
+        if library is not None and s < len(records) and records[s].swatch_id:
+            swatch = library.by_id.get(records[s].swatch_id)
+        if swatch is not None:
+            for c, w in zip(swatch.palette.colors, swatch.palette.weights):
+                colours.append(np.asarray(c, dtype=np.float64))
+                weights.append(area * float(w))
+            continue
+        colour = bridge_slots.slot_color(slot.material)
+        if colour is not None:
+            colours.append(np.clip(np.asarray(colour, dtype=np.float64)[:3], 0, 1))
+            weights.append(area)
+    if not colours:
+        return np.full((PALETTE_SIZE, 3), 0.5)
+    order = np.argsort(-np.asarray(weights), kind="stable")[:PALETTE_SIZE]
+    picked = [colours[i] for i in order]
+    return np.stack([picked[k % len(picked)] for k in range(PALETTE_SIZE)])
+
+
+# --- the recommendation --------------------------------------------------------------------
+
+def check_theme(theme) -> np.ndarray:
+    try:
+        return sm.check_palette(theme, "the colour theme")
+    except PaletteError as exc:
+        raise ColorizerError(f"The colour theme is not five valid colours: {exc}") from None
+
+
+def recommend(nodes, theme, *, db, model, objects=None, library=None, beta: float = sm.BETA,
+              gamma: float = sm.GAMMA, seed: int = 0, top_k: int = 10, locks=None, progress=None,
+              max_sweeps: int = MAX_SWEEPS, max_seconds: float = MAX_SECONDS) -> dict:
+    """The ranked distinct samples of the scene's scheme MRF, as plain data.
+
+    nodes: scene_nodes' nodes. objects: {name: Blender object}, needed for
+    "CURRENT" locks (their palette is read off the object). progress(fraction)
+    may return False to stop early. Returns {"samples": [{"energy", "terms":
+    {"E_D", "E_S", "E_C"}, "choice": {name: image object id | "CURRENT"}}],
+    "stopped", "sweeps", "seconds", "locked": {name: id | "CURRENT"}}.
+    """
+    nodes = list(nodes)
+    if not nodes:
+        raise ColorizerError("No object to recommend a scheme for: the scene has no mesh object with a furniture "
+                             "category that the database has image objects of (guess or set the categories first)")
+    theme_rgb = check_theme(theme)
+    for name, value in (("beta", beta), ("gamma", gamma)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            raise ColorizerError(f"{name} must be a finite number >= 0, not {value!r}")
+    if top_k < 1:
+        raise ColorizerError("The number of samples must be at least 1")
+    index = {node.name: i for i, node in enumerate(nodes)}
+    core_locks = {}
+    for name, value in sorted((locks or {}).items()):
+        if name not in index:
+            raise ColorizerError(f"A lock names {name!r}, which is not an object of the recommendation")
+        node = nodes[index[name]]
+        if value == CURRENT:
+            obj = (objects or {}).get(name)
+            if obj is None:
+                raise ColorizerError(f"{name} is locked to its current materials, but the object is not given")
+            core_locks[index[name]] = current_palette(obj, library)
+        else:
+            found = db.image_objects.get(value) if isinstance(value, str) else None
+            if found is None:
+                raise ColorizerError(f"{name} is locked to {value!r}, which is not an image object of the database")
+            if found.category != node.category:
+                raise ColorizerError(f"{name} is locked to {value}, a {found.category}, but {name} is a "
+                                     f"{node.category}")
+            core_locks[index[name]] = value
+    try:
+        sp = sm.build_problem(model, db, [n.category for n in nodes], theme_rgb, beta=beta, gamma=gamma,
+                              locks=core_locks)
+    except sm.SchemeModelError as exc:
+        raise ColorizerError(f"Cannot build the scheme problem: {exc}") from None
+
+    start = time.perf_counter()
+    timed_out = [False]
+
+    def tick(fraction):
+        if progress is not None and progress(fraction) is False:
+            return False
+        if time.perf_counter() - start > max_seconds:
+            timed_out[0] = True
+            return False
+        return True
+
+    # Every node has one state when all are locked: the sampler returns that configuration ("fixed").
+    result = mrf.sample(sp.problem, seed=seed, top_k=top_k, max_sweeps=max(1, max_sweeps), progress=tick,
+                        progress_every=1)
+    samples = []
+    for config, energy in zip(result.configs, result.energies):
+        terms = sp.terms(config)
+        choice = {}
+        for node, (_, ident) in zip(nodes, sp.describe(config)):
+            choice[node.name] = CURRENT if ident is None else ident
+        samples.append({"energy": float(energy),
+                        "terms": {k: float(terms[k]) for k in ("E_D", "E_S", "E_C")},
+                        "choice": choice})
+    stopped = "max_seconds" if timed_out[0] else result.stopped
+    locked = {nodes[i].name: (CURRENT if not isinstance(v, str) else v) for i, v in core_locks.items()}
+    return {"samples": samples, "stopped": stopped, "sweeps": int(result.sweeps), "distinct": int(result.distinct),
+            "seconds": time.perf_counter() - start, "locked": locked, "all_locked": len(locked) == len(nodes)}
+
+
+# --- applying one sample ------------------------------------------------------------------------
+
+def plan_sample(sample, nodes, objects, db, library, settings=None) -> list:
+    """[(object, ObjectPlan)] of every object the sample gives an image object; raises, changes nothing.
+
+    Objects kept on their current materials ("CURRENT") are not planned.
+    """
+    options = {}
+    if settings is not None:
+        options = {"randomize": settings.randomize, "seed": settings.seed, "space": settings.color_space}
+    choice = sample["choice"]
+    out = []
+    for node in nodes:
+        ident = choice.get(node.name)
+        if ident is None:
+            raise ColorizerError(f"The sample has no choice for {node.name}: recommend again")
+        if ident == CURRENT:
+            continue
+        obj = objects.get(node.name)
+        if obj is None:
+            raise ColorizerError(f"{node.name} is no longer in the scene: recommend again")
+        image_object = db.image_objects.get(ident)
+        if image_object is None:
+            raise ColorizerError(f"The database has no image object {ident!r} any more: recommend again")
+        out.append((obj, colorize.plan_object(obj, node.category, image_object, library=library, **options)))
+    return out
+
+
+def write_sample(planned) -> list:
+    """Write every plan (only writes); returns the reports."""
+    from . import materials
+
+    reports = [colorize.write_plan(obj, plan) for obj, plan in planned]
+    materials.purge_unused_swatch_materials()
+    return reports
+
+
+def apply_sample(sample, nodes, library, settings=None, *, objects=None, db=None) -> list:
+    """Plan every object of the sample (plan_object), then write them all (write_plan). Returns the plans."""
+    import bpy
+
+    db = db if db is not None else colorize.get_database(settings)
+    objects = objects if objects is not None else {n.name: bpy.data.objects.get(n.name) for n in nodes}
+    objects = {k: v for k, v in objects.items() if v is not None}
+    planned = plan_sample(sample, nodes, objects, db, library, settings)
+    write_sample(planned)
+    return [plan for _, plan in planned]
+
+
+# --- stored samples ---------------------------------------------------------------------------------
+
+def encode_choice(choice: dict) -> str:
+    return json.dumps(choice, sort_keys=True)
+
+
+def decode_choice(text: str) -> dict:
+    try:
+        value = json.loads(text)
+    except (TypeError, ValueError):
+        raise ColorizerError("The stored sample is corrupt: recommend again") from None
+    if not isinstance(value, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in value.items()):
+        raise ColorizerError("The stored sample is corrupt: recommend again")
+    return value
+
+
+# --- preset themes ------------------------------------------------------------------------------------
+
+PRESETS = Path(__file__).resolve().parents[1] / "database" / "themes" / "presets.json"
+_presets: dict = {}
+
+
+def preset_themes(path: Path = PRESETS) -> list:
+    """[{"id", "name", "colors": [hex x5]}] of database/themes/presets.json ([] when it is missing)."""
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        return []
+    cached = _presets.get(str(path))
+    if cached is None or cached[0] != stamp:
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+            themes = [t for t in data["themes"] if isinstance(t.get("id"), str) and len(t.get("colors", ())) == 5]
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            themes = []
+        _presets[str(path)] = (stamp, themes)
+    return _presets[str(path)][1]
+
+
+def preset_theme(ident: str, path: Path = PRESETS) -> dict:
+    from ..core.palette import parse_hex
+
+    for theme in preset_themes(path):
+        if theme["id"] == ident:
+            try:
+                colors = [parse_hex(h) for h in theme["colors"]]
+            except (PaletteError, ValueError, TypeError):
+                raise ColorizerError(f"The preset theme {ident!r} is not five valid colours") from None
+            return {**theme, "rgb": np.stack(colors)}
+    if not preset_themes(path):
+        raise ColorizerError(f"No preset themes: {path} is missing or unreadable (run tools/build_theme_presets.py)")
+    raise ColorizerError(f"There is no preset theme {ident!r}")
