@@ -94,10 +94,15 @@ def scene_nodes(objects, db) -> tuple[list[Node], list[str]]:
 
 
 def lock_of(obj, db) -> str:
-    """What a locked object is kept on: the image object it is colorized by, else its current materials."""
+    """What a locked object is kept on: the image object it is colorized by, else its current materials.
+
+    Once a part wears another of its alternatives than the nearest, the user
+    has chosen swatches per part: the lock keeps those (its current materials).
+    """
     ident = obj.fcol.colorized_by
     found = db.image_objects.get(ident) if ident else None
-    if found is not None and found.category == colorize.object_category(obj):
+    picked = any(slot.chosen != 0 for slot in obj.fcol.slots if hasattr(slot, "chosen"))
+    if found is not None and found.category == colorize.object_category(obj) and not picked:
         return ident
     return CURRENT
 

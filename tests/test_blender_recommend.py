@@ -228,3 +228,21 @@ def test_lock_of_an_object_not_colorized_keeps_its_current_materials(bedroom):
     _check_written(bedroom["Bed"], stored[0][4]["Bed"])
     palette = recommend.current_palette(rug, library.get_library())
     assert palette.shape == (5, 3) and palette.min() >= 0 and palette.max() <= 1
+
+
+def test_a_lock_after_picking_swatches_per_part_keeps_those_swatches(bedroom):
+    bed = bedroom["Bed"]
+    db = colorize.get_database()
+    ident = sorted(o.id for o in db.of_category("bed") if len(o.parts) >= 2 and o.source == "render")[0]
+    bed.select_set(True)
+    bpy.context.view_layer.objects.active = bed
+    assert bpy.ops.fcol.colorize_by_image(image_object=ident) == {"FINISHED"}
+    assert recommend.lock_of(bed, db) == ident  # as colorized: locked to its image object
+    assert bpy.ops.fcol.pick_part_swatch(part=0, choice=2) == {"FINISHED"}
+    assert recommend.lock_of(bed, db) == recommend.CURRENT  # swatches picked by hand: locked to them
+    bed.select_set(False)
+    bed.fcol.scheme_lock = True
+    before = _slot_state([bed])
+    assert bpy.ops.fcol.recommend_scheme() == {"FINISHED"}
+    assert all(s[4]["Bed"] == recommend.CURRENT for s in _stored())
+    assert _slot_state([bed]) == before
