@@ -253,8 +253,38 @@ def bench_recommend(repeats):
     }
 
 
+def bench_batch(repeats):
+    """tools/batch.py on the five sample scenes (samples/scenes/*/scene.json), recommend mode, preset ncp-001.
+
+    batch_scenes_per_min: scenes per minute of wall time of the whole command
+    (Python + bpy start-up included), with --jobs 1 and --jobs 2, without
+    renders and with 64x64 Cycles renders of 4 samples. batch_peak_rss_mb:
+    the largest peak RSS any worker recorded. One run each (repeats unused).
+    """
+    import subprocess
+    import tempfile
+
+    scenes = sorted(str(p) for p in (ROOT / "samples" / "scenes").glob("*/scene.json"))
+    rates, peak = {}, 0.0
+    for name, extra in (("jobs1", ["--jobs", "1"]), ("jobs2", ["--jobs", "2"]),
+                        ("jobs1_render", ["--jobs", "1", "--render"]), ("jobs2_render", ["--jobs", "2", "--render"])):
+        with tempfile.TemporaryDirectory() as out:
+            command = [sys.executable, str(ROOT / "tools" / "batch.py"), *scenes, "--mode", "recommend",
+                       "--theme", "ncp-001", "--out", out, "--resolution", "64", "64", "--render-samples", "4",
+                       *extra]
+            start = time.perf_counter()
+            proc = subprocess.run(command, capture_output=True, text=True)
+            wall = time.perf_counter() - start
+            if proc.returncode != 0:
+                raise SystemExit(f"batch {name} failed: {proc.stderr[-2000:]}")
+            lines = [json.loads(x) for x in (Path(out) / "results.jsonl").read_text().splitlines() if x.strip()]
+            peak = max([peak] + [r["peak_rss_mb"] for r in lines])
+            rates[name] = round(len(scenes) / wall * 60, 1)
+    return {"batch_scenes_per_min": rates, "batch_peak_rss_mb": peak}
+
+
 BENCHES = {"palette": bench_palette, "segment": bench_segment, "colorize": bench_colorize,
-           "recommend": bench_recommend}
+           "recommend": bench_recommend, "batch": bench_batch}
 
 
 def main(argv=None):
