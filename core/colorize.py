@@ -96,10 +96,3 @@ def counterparts(scene_objects: list[tuple[str, str]], record_objects: list) -> 
         used[category] = k + 1
     return out
 
-
-
-
-
-def mean_part_distance(plans: list[PartPlan]) -> float:
-    values = [p.match.distance for p in plans if p.match]
-    return float(np.mean(values)) if values else float("nan")

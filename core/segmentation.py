@@ -103,6 +103,12 @@ def clean_mesh(vertices, triangles) -> tuple[np.ndarray, np.ndarray]:
     return vertices, triangles
 
 
+def component_areas(vertices, triangles, tri_component, n_components: int) -> np.ndarray:
+    corners = vertices[triangles]
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    return np.bincount(tri_component, weights=area, minlength=n_components)
+
+
 def mesh_key(vertices, triangles, seed: int = 0) -> str:
     """Identifies a mesh's geometry (and the sampling seed) for the feature cache."""
     digest = hashlib.blake2b(digest_size=16)
@@ -121,14 +127,12 @@ def extract_features(vertices, triangles, tri_component=None, seed: int = 0,
     if tri_component.shape != (len(triangles),):
         raise SegmentationError("the component list does not match the faces")
     n = int(tri_component.max()) + 1
-    corners = vertices[triangles]
-    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
     sample = mesh_features.sample_faces(vertices, triangles, tri_component, n, budget=budget, seed=seed)
     local = mesh_features.local_features(vertices, triangles, sample, seed=seed)
     return MeshFeatures(
         key=mesh_key(vertices, triangles, seed),
         tri_component=tri_component,
-        component_area=np.bincount(tri_component, weights=area, minlength=n),
+        component_area=component_areas(vertices, triangles, tri_component, n),
         sample=sample,
         local=local,
         global_=mesh_features.global_features(local, sample, n),
@@ -354,12 +358,10 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
             tri_component = components.triangle_components(vertices, triangles)
         tri_component = np.asarray(tri_component, dtype=np.int64)
         n = int(tri_component.max()) + 1
-        corners = vertices[triangles]
-        area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
         scores = np.zeros((n, len(category_roles)))
         scores[:, 0] = 1.0
         note = f"no segmentation classifier for {category}: every component is {category_roles[0]}"
-        component_area = np.bincount(tri_component, weights=area, minlength=n)
+        component_area = component_areas(vertices, triangles, tri_component, n)
     else:
         features = (cache or FeatureCache(capacity=1)).get(vertices, triangles, tri_component, seed, checked=True)
         tri_component, component_area = features.tri_component, features.component_area
