@@ -150,21 +150,48 @@ def import_obj_as_one(filepath: Path, name: str) -> bpy.types.Object:
         # Two models may both call a material "Material"; sharing it would
         # retexture both at once. (The option is newer than Blender 4.2.)
         options["mtl_name_collision_mode"] = "MAKE_UNIQUE"
+    return _import_as_one(lambda: bpy.ops.wm.obj_import(**options), filepath, name)
+
+
+# The model formats other than OBJ that one model file may come in, and their importers
+# (each turns the file into Blender's Z-up metres by its own declared axes and unit).
+MODEL_IMPORTERS = {
+    ".glb": lambda path: bpy.ops.import_scene.gltf(filepath=str(path)),
+    ".gltf": lambda path: bpy.ops.import_scene.gltf(filepath=str(path)),
+    ".fbx": lambda path: bpy.ops.import_scene.fbx(filepath=str(path)),
+}
+
+
+def import_model_as_one(filepath: Path, name: str) -> bpy.types.Object:
+    """Import a glTF or FBX model with Blender's importer and join its meshes into one object."""
+    importer = MODEL_IMPORTERS[Path(filepath).suffix.lower()]
+    return _import_as_one(lambda: importer(filepath), filepath, name)
+
+
+def _import_as_one(run_importer, filepath: Path, name: str) -> bpy.types.Object:
     before = set(bpy.data.objects)
-    bpy.ops.wm.obj_import(**options)
+    run_importer()
     pieces = [o for o in bpy.data.objects if o not in before]
     meshes = [o for o in pieces if o.type == "MESH"]
-    for stray in (o for o in pieces if o.type != "MESH"):
-        bpy.data.objects.remove(stray)
     if not meshes:
+        for stray in pieces:
+            bpy.data.objects.remove(stray)
         raise ValueError(f"{filepath} holds no mesh")
 
+    # Bake every importer transform (axis conversion, scale, parent empties) into the
+    # meshes so the joined mesh is in metres; instanced meshes get their own copy first,
+    # or the shared data would be transformed once per instance.
+    worlds = {piece: piece.matrix_world.copy() for piece in meshes}
     for piece in meshes:
-        # Bake the importer's axis conversion and scale so the joined mesh is in metres.
-        piece.data.transform(piece.matrix_world)
+        if piece.data.users > 1:
+            piece.data = piece.data.copy()
+        piece.parent = None
+        piece.data.transform(worlds[piece])
         piece.matrix_world = Matrix.Identity(4)
         if not piece.data.uv_layers:
             add_box_uvs(piece.data)
+    for stray in (o for o in pieces if o.type != "MESH"):
+        bpy.data.objects.remove(stray)
 
     obj = meshes[0]
     if len(meshes) > 1:

@@ -3,11 +3,12 @@
     blender -b -c fcol_colorize ARGS                     (the installed extension)
     python cli/run.py fcol_colorize ARGS                 (a git checkout, the bpy module)
 
-    ARGS: (--model X.obj --category C [--unit U] [--up y|z] | --blend F.blend | --room scene.json)
+    ARGS: (--model X.obj|.glb|.gltf|.fbx --category C [--unit U] [--up y|z] | --blend F.blend | --room scene.json)
           (--image-object ID | --photo P.jpg | --scene-record ID) [--category C]
           [--render out.png [--before]] [--save out.blend] [--seed N] [--random] [--color-space lab|rgb] [--json]
 
---model imports one OBJ as an object of category C; its unit (cm, m, mm,
+--model imports one model file (OBJ, glTF or FBX, its material slots kept) as
+an object of category C; its unit (cm, m, mm,
 inch) and up axis are guessed from the category's usual size unless given,
 and the output says what was assumed. --blend and --room colorize the mesh
 objects of category C (the panel's, or the "fcol_category" property), or for
@@ -30,7 +31,7 @@ from .output import run_command
 def parser():
     p = cli_args.Parser(prog="fcol_colorize", description=__doc__.split("\n\n")[0])
     source = p.add_mutually_exclusive_group(required=True)
-    source.add_argument("--model", type=Path, help="an OBJ model (needs --category)")
+    source.add_argument("--model", type=Path, help="a model file: .obj, .glb, .gltf or .fbx (needs --category)")
     source.add_argument("--blend", type=Path)
     source.add_argument("--room", type=Path, help="a scene description such as samples/room/room.json")
     reference = p.add_mutually_exclusive_group(required=True)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import bpy
+import numpy as np
 from mathutils import Matrix
 
 from ..bridge import colorization, scene_builder
@@ -24,6 +25,11 @@ from .output import stdout_to_stderr
 IMPORT_SCALE = 0.01
 # Blender's Y-up import turns the file's (x, y, z) into (x, -z, y); this maps that back to a Z-up file's own axes.
 Y_UP_TO_Z_UP = Matrix(((1, 0, 0, 0), (0, 0, 1, 0), (0, -1, 0, 0), (0, 0, 0, 1)))
+
+
+MODEL_SUFFIXES = (".obj", ".glb", ".gltf", ".fbx")
+# (x, y, z) -> (x, -z, y): a model lying on its back because its file's up axis was Y turned upright.
+Y_UP_TO_UPRIGHT = Y_UP_TO_Z_UP.inverted()
 
 
 @dataclass
@@ -46,7 +52,7 @@ def reset() -> None:
 
 
 def load(path, *, category: str | None = None, unit: str | None = None, up: str | None = None) -> Loaded:
-    """A .blend, a scene.json / room.json, or an .obj model (which needs its category)."""
+    """A .blend, a scene.json / room.json, or a model file (.obj, .glb, .gltf, .fbx; it needs its category)."""
     path = Path(path)
     if not path.is_file():
         raise ColorizerError(f"no such file: {path}")
@@ -56,12 +62,16 @@ def load(path, *, category: str | None = None, unit: str | None = None, up: str 
             loaded = _blend(path)
         elif path.suffix.lower() == ".json":
             loaded = _description(path)
-        elif path.suffix.lower() == ".obj":
+        elif path.suffix.lower() in MODEL_SUFFIXES:
             if category is None:
                 raise ColorizerError(f"{path.name}: a model file needs its category (--category)")
-            loaded = _model(path, category, unit, up)
+            if path.suffix.lower() == ".obj":
+                loaded = _model(path, category, unit, up)
+            else:
+                loaded = _imported_model(path, category, unit, up)
         else:
-            raise ColorizerError(f"{path.name} is neither a .blend, a scene .json nor an .obj model")
+            raise ColorizerError(f"{path.name} is neither a .blend, a scene .json nor a model "
+                                 f"({', '.join(MODEL_SUFFIXES)})")
     tag_categories(loaded.objects)
     return loaded
 
@@ -119,6 +129,37 @@ def _model(path: Path, category: str, unit: str | None, up: str | None) -> Loade
     correction = Matrix.Scale(guess.scale / IMPORT_SCALE, 4)
     if guess.up == "z":
         correction = correction @ Y_UP_TO_Z_UP
+    obj.data.transform(correction)
+    scene_builder.stand_on_origin(obj)
+    obj.fcol.category = category
+    bpy.context.view_layer.update()
+    return Loaded([obj], str(path), guess)
+
+
+def _imported_model(path: Path, category: str, unit: str | None, up: str | None) -> Loaded:
+    """A glTF or FBX model as one object of `category`, its material slots and UVs kept.
+
+    Blender's importers already turn the file into Z-up metres by what the file
+    declares (glTF is metres and Y-up by definition, FBX says its unit), so
+    that is the default reading; only a size far from the category's usual one
+    (a centimetre model exported as metres) makes the unit guess differ.
+    """
+    try:
+        obj = scene_builder.import_model_as_one(path, path.stem)
+    except (ValueError, RuntimeError) as exc:
+        raise ColorizerError(f"{path.name} cannot be imported: {exc}") from None
+    if len(obj.data.polygons) == 0:
+        raise ColorizerError(f"{path.name} holds no faces")
+    co = np.empty(len(obj.data.vertices) * 3)
+    obj.data.vertices.foreach_get("co", co)  # not obj.dimensions: that lags until the depsgraph updates
+    co = co.reshape(-1, 3)
+    try:
+        guess = units.guess(co.max(axis=0) - co.min(axis=0), category, unit=unit, up=up or "z")
+    except ValueError as exc:
+        raise ColorizerError(f"{path.name}: {exc}") from None
+    correction = Matrix.Scale(guess.scale, 4)
+    if guess.up == "y":
+        correction = Y_UP_TO_UPRIGHT @ correction
     obj.data.transform(correction)
     scene_builder.stand_on_origin(obj)
     obj.fcol.category = category

@@ -265,3 +265,60 @@ def test_a_job_lists_theme_strength_is_checked_and_part_of_the_job_key():
     assert jobs.job_key(job, 0) == jobs.job_key({k: v for k, v in job.items() if k != "theme_strength"}, 0)
     for bad in (1.5, -0.1, "strong", True):
         assert "theme_strength" in jobs.problem({**job, "theme_strength": bad})
+
+
+def exported_wardrobe(tmp_path: Path, suffix: str, scale: float = 1.0) -> tuple[Path, tuple, int]:
+    """The wardrobe written by Blender's own glTF or FBX exporter (times `scale`), with its size and slots."""
+    import bpy
+    from furniture_colorizer.cli import scene
+
+    obj = scene.load(WARDROBE_DIR / "wardrobeWithSlidingDoors.obj", category="wardrobe").objects[0]
+    dims, slots = tuple(obj.dimensions), len(obj.material_slots)
+    obj.scale = (scale,) * 3
+    bpy.context.view_layer.update()
+    target = tmp_path / f"wardrobe{suffix}"
+    with bpy.context.temp_override(selected_objects=[obj], active_object=obj):
+        if suffix == ".glb":
+            bpy.ops.export_scene.gltf(filepath=str(target), export_format="GLB", use_selection=True)
+        else:
+            bpy.ops.export_scene.fbx(filepath=str(target), use_selection=True)
+    return target, dims, slots
+
+
+@pytest.mark.parametrize("suffix", [".glb", ".fbx"])
+def test_a_gltf_or_fbx_model_stands_at_its_real_size_with_its_material_slots(addon, tmp_path, suffix):
+    from furniture_colorizer.cli import scene
+
+    path, dims, slots = exported_wardrobe(tmp_path, suffix)
+    loaded = scene.load(path, category="wardrobe")
+    (obj,) = loaded.objects
+    assert (loaded.units.unit, loaded.units.up) == ("m", "z")
+    assert tuple(obj.dimensions) == pytest.approx(dims, abs=0.01)
+    assert len(obj.material_slots) == slots > 1  # the designer's materials survive the import
+    assert obj.fcol.category == "wardrobe"
+    low = min((obj.matrix_world @ v.co).z for v in obj.data.vertices)
+    assert low == pytest.approx(0.0, abs=1e-5)
+
+
+def test_a_centimetre_model_exported_as_metres_is_brought_back_to_its_real_size(addon, tmp_path):
+    from furniture_colorizer.cli import scene
+
+    path, dims, _ = exported_wardrobe(tmp_path, ".glb", scale=100.0)  # a 236 m wardrobe, as read
+    loaded = scene.load(path, category="wardrobe")
+    assert loaded.units.unit == "cm"
+    assert tuple(loaded.objects[0].dimensions) == pytest.approx(dims, abs=0.01)
+
+
+def test_colorize_takes_a_gltf_model_and_refuses_an_unknown_format(addon, tmp_path):
+    path, _, _ = exported_wardrobe(tmp_path, ".glb")
+    proc = run_py("fcol_colorize", "--model", path, "--category", "wardrobe", "--image-object", WARDROBE_IMAGE,
+                  "--json")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    report = json.loads(proc.stdout)  # the glTF importer's log lines went to stderr
+    assert report["changed"] == ["wardrobe"] and report["scene"]["units"]["unit"] == "m"
+    assert "glTF import" in proc.stderr
+    stl = tmp_path / "wardrobe.stl"
+    stl.write_text("solid x\nendsolid x\n")
+    proc = run_py("fcol_colorize", "--model", stl, "--category", "wardrobe", "--image-object", WARDROBE_IMAGE)
+    assert proc.returncode == 2
+    assert "neither a .blend, a scene .json nor a model (.obj, .glb, .gltf, .fbx)" in proc.stderr
