@@ -5,7 +5,8 @@ part gets the swatch of its material category whose palette lies nearest the
 part's (equation 2), the other M-1 kept as alternatives. Every swatch is
 planned as it will be written (core/recolour.py): a recolourable one in the
 part's colour, a natural one moved a little toward it inside its category's
-colours, and its distance is that of the written palette. Pure numpy: the
+colours, and its distance is that of the written palette; the alternatives
+are ranked by that distance, so the list reads in the order it is shown. Pure numpy: the
 Blender layer segments the mesh and writes the materials.
 """
 
@@ -17,7 +18,7 @@ import numpy as np
 
 from . import materials, recolour
 from .errors import ColorizerError, TextureLibraryError
-from .palette import DEFAULT_SPACE, palette_distance
+from .palette import DEFAULT_SPACE, palette_distance, palette_distances
 from .textures import TOP_M, Match, Swatch, TextureLibrary, choose
 
 # A part without a material category (a photo's parts) takes its first role's usual material.
@@ -36,8 +37,8 @@ class PartPlan:
     roles: tuple
     material_category: str
     reference: np.ndarray       # (5, 3) the part's palette, sRGB 0-1
-    matches: tuple              # the top M swatches (Match) as written, nearest first by equation 2 on the
-                                # library swatches; empty: no swatch of that category
+    matches: tuple              # the M library swatches nearest by equation 2 (Match), as written and
+                                # ranked by their written palettes' distance; empty: no swatch of that category
     chosen: int                 # index into matches (0 unless randomised or picked by the user)
     target: np.ndarray | None = None  # the colour the part is written in (recolour.target_colour)
 
@@ -79,7 +80,10 @@ def plan_parts(image_object, library: TextureLibrary, *, randomize: bool = False
             raw = library.top_matches(reference, category, m=m, space=space)
         except TextureLibraryError:
             raw = []
-        matches = tuple(written_match(library, match, reference, target, space) for match in raw)
+        # Ranked by the palette as written (what the part will show, and what the panel lists beside
+        # each alternative), not by the library swatch's own: a recolourable swatch takes the part's
+        # colour anyway, so the order is how well its light and dark detail fits the part.
+        matches = written_matches(library, raw, reference, target, space)
         chosen = 0
         if matches and randomize:
             chosen = matches.index(choose(list(matches), randomize=True, seed=seed * 1009 + k))
@@ -92,6 +96,33 @@ def written_match(library: TextureLibrary, match: Match, reference, target, spac
     swatch = library.as_written(match.swatch, target)
     distance = palette_distance(reference, swatch.written_colors, space) if swatch.tint is not None else match.distance
     return Match(swatch, float(distance), match.distance)
+
+
+def written_matches(library: TextureLibrary, raw, reference, target, space: str = DEFAULT_SPACE) -> tuple:
+    """written_match of every match of one part, in one pass of array operations, nearest as written first.
+
+    The written palettes of all alternatives are computed together (the
+    shader's formula of core/recolour.recolour_linear, on every palette at
+    once) and measured with one palette_distances call: planning a room
+    recolours some 400 alternatives, one at a time this was most of the plan.
+    Ties keep the library's order.
+    """
+    raw = list(raw)
+    if not raw:
+        return ()
+    tinted = [library.as_written(m.swatch, target) for m in raw]
+    colors = np.stack([np.asarray(m.swatch.palette.colors, dtype=np.float64) for m in raw])      # (M, 5, 3)
+    weights = np.stack([np.asarray(m.swatch.palette.weights, dtype=np.float64) for m in raw])    # (M, 5)
+    has_tint = np.array([t.tint is not None for t in tinted])
+    distances = np.array([m.distance for m in raw], dtype=np.float64)
+    if has_tint.any():
+        rows = np.flatnonzero(has_tint)
+        tints = np.stack([tinted[r].tint for r in rows])
+        categories = [tinted[r].category for r in rows]
+        written = recolour.recolour_palettes(colors[rows], weights[rows], tints, categories)
+        distances[rows] = palette_distances(np.asarray(reference, dtype=np.float64), written, space)
+    order = np.argsort(distances, kind="stable")
+    return tuple(Match(tinted[i], float(distances[i]), raw[i].distance) for i in order)
 
 
 def written_swatch(library: TextureLibrary, swatch, reference) -> Swatch:

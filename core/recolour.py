@@ -153,6 +153,28 @@ def recolour_palette(palette, tint, category: str) -> np.ndarray:
     return linear_to_srgb(recolour_linear(srgb_to_linear(palette.colors), tint, category, stats))
 
 
+def recolour_palettes(colors, weights, tints, categories) -> np.ndarray:
+    """recolour_palette of many swatch palettes at once: colors (M, K, 3), weights (M, K), tints (M, 3) sRGB,
+    one category each. The same formulas as recolour_linear, row by row."""
+    colors = np.asarray(colors, dtype=np.float64)
+    weights = np.asarray(weights, dtype=np.float64)
+    tints = np.asarray(tints, dtype=np.float64).reshape(-1, 3)
+    linear = srgb_to_linear(colors)
+    w = weights / np.maximum(weights.sum(axis=1, keepdims=True), 1e-12)
+    mean = (linear * w[..., None]).sum(axis=1)                                    # (M, 3)
+    y = linear @ LUMINANCE                                                        # (M, K)
+    y_mean = (y * w).sum(axis=1)
+    y_std = np.sqrt((w * (y - y_mean[:, None]) ** 2).sum(axis=1))
+    scale = np.minimum(1.0, MAX_CONTRAST / np.maximum(y_std / np.maximum(y_mean, 1e-4), 1e-9))
+    relative = 1.0 + scale[:, None] * (y / np.maximum(y_mean, 1e-4)[:, None] - 1.0)
+    tint_linear = srgb_to_linear(tints)
+    dyed = tint_linear[:, None, :] * relative[..., None]
+    gains = np.clip(tint_linear / np.maximum(mean, 1e-4), 1 / MAX_GAIN, MAX_GAIN)
+    shifted = linear * gains[:, None, :]
+    free = np.array([materials.category(c).recolourable for c in categories], dtype=bool)
+    return linear_to_srgb(np.where(free[:, None, None], dyed, shifted))
+
+
 # --- natural gamuts -------------------------------------------------------------------
 
 class Gamut:

@@ -111,6 +111,13 @@ def test_plan_parts_writes_an_adapted_image_objects_colours(lib):
                 shown = match.swatch.tint if match.swatch.tint is not None else recolour.palette_mean(
                     match.swatch.palette.colors, match.swatch.palette.weights)
                 assert in_natural_gamut("wood", shown, lib)
+        # Ranked by what is written: the listed distance is the written palette's, in order, the first the chosen.
+        from furniture_colorizer.core.palette import palette_distance
+
+        shown = [palette_distance(plan.reference, m.swatch.written_colors) if m.swatch.tint is not None
+                 else m.raw_distance for m in plan.matches]
+        np.testing.assert_allclose([m.distance for m in plan.matches], shown, rtol=1e-9, atol=1e-9)
+        assert shown == sorted(shown) and plan.chosen == 0
         # Picking an alternative writes it as the plan did.
         other = plan.matches[3].swatch
         again = part_swatches.written_swatch(lib, lib.by_id[other.id], plan.reference)
@@ -118,6 +125,18 @@ def test_plan_parts_writes_an_adapted_image_objects_colours(lib):
             assert again.tint is None
         else:
             np.testing.assert_allclose(again.tint, other.tint)
+
+
+def test_recolour_palettes_is_recolour_palette_of_each(lib):
+    rng = np.random.default_rng(3)
+    picked = [s for c in ("fabric", "leather", "wood", "metal", "carpet") for s in lib.swatches if s.category == c][::7]
+    tints = rng.random((len(picked), 3))
+    many = recolour.recolour_palettes(np.stack([s.palette.colors for s in picked]),
+                                      np.stack([s.palette.weights for s in picked]), tints,
+                                      [s.category for s in picked])
+    assert {s.category for s in picked} >= {"fabric", "wood"}
+    for row, swatch, tint in zip(many, picked, tints):
+        np.testing.assert_allclose(row, recolour.recolour_palette(swatch.palette, tint, swatch.category), atol=1e-12)
 
 
 def test_retexture_recolours_to_the_theme_and_keeps_natural_groups_natural(lib):
