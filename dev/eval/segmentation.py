@@ -35,6 +35,7 @@ id order; --check-reproducible runs everything a second time and records
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from collections import defaultdict
@@ -260,6 +261,36 @@ def run(args, log=print) -> dict:
     }
 
 
+PSB_REPORT = paths.REPORTS / "psb.json"  # written by dev/eval/psb.py (per-face labelling of single pieces)
+
+
+def psb_block(path: Path = PSB_REPORT, log=print) -> dict | None:
+    """psb.{chair,table}.accuracy copied from the PSB report, or None (and a log line) where it has none.
+
+    `<category>.accuracy` is read where the report has it; otherwise the
+    per-face accuracy by area of its graph cut (categories.<Category>.accuracy_by_area.graph_cut),
+    the number that report scores the method by. `source` names which was read.
+    """
+    try:
+        report = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        log(f"psb: no accuracies copied, {path} could not be read ({exc})")
+        return None
+    block = {}
+    for category in ("chair", "table"):
+        direct = report.get(category, {}).get("accuracy") if isinstance(report.get(category), dict) else None
+        if isinstance(direct, (int, float)):
+            block[category] = {"accuracy": round(float(direct), 4), "source": f"{path.name}: {category}.accuracy"}
+            continue
+        by_area = report.get("categories", {}).get(category.capitalize(), {}).get("accuracy_by_area", {})
+        if isinstance(by_area.get("graph_cut"), (int, float)):
+            block[category] = {"accuracy": round(float(by_area["graph_cut"]), 4),
+                               "source": f"{path.name}: categories.{category.capitalize()}.accuracy_by_area.graph_cut"}
+        else:
+            log(f"psb: {path} has no accuracy for {category}; psb.{category} left out")
+    return block or None
+
+
 def _brief(block: dict) -> dict:
     shipped = block[STRUCTURE_VARIANT]
     return {k: shipped.get(k) for k in ("accuracy", "role_accuracy", "one_minus_precision", "one_minus_rand_index")}
@@ -295,6 +326,9 @@ def main(argv=None) -> int:
             report["reproducible"] = None
     report["seconds"] = {"one_run": round(t_first, 1), "total": round(time.perf_counter() - t0, 1)}
     report["command"] = "make eval-seg"
+    psb = psb_block()
+    if psb:
+        report["psb"] = psb
     files.write_json(args.report, report)
     variants = list(VARIANTS) + list(BASELINES)
     metric_names = {"one_minus_precision": "1-precision", "one_minus_rand_index": "1-RI", "gce": "GCE", "lce": "LCE"}
