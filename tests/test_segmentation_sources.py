@@ -193,3 +193,37 @@ def test_two_small_evaluation_runs_give_identical_reports(tmp_path):
     assert reports[0]["sources"]["quaternius"]["held_out"] is False
     for key in ("local", "global", "local+global", "local+global+context", "one_label", "components"):
         assert "role_accuracy" in reports[0]["sources"]["sh3d"][key]
+
+
+# --- label conventions and the report --------------------------------------------------------------------
+
+@pytest.mark.skipif(not (MODELS / "index.json").is_file(), reason="no model library (make models)")
+def test_sofas_and_chairs_follow_the_reviewed_conventions():
+    # database/overrides/roles.json (_sofas, _chairs): a sofa's loose cushions are its pillows, seat or back,
+    # never a separate "cushion"; a chair's pedestal is its legs, its seat slats its seat.
+    index = json.loads((MODELS / "index.json").read_text())
+    by_id = {r["id"]: r for r in index["models"]}
+    sofas = [r for r in index["models"] if r["category"] == "sofa"]
+    assert sofas and all(c["role"] != "cushion" for r in sofas for c in r["components"])
+    roles_of = {mid: [c["role"] for c in by_id[mid]["components"]] for mid in
+                ("sh3d-blendswap-cc0-sillaBlanca", "sh3d-scopia-wood_bank") if mid in by_id}
+    if "sh3d-blendswap-cc0-sillaBlanca" in roles_of:
+        assert roles_of["sh3d-blendswap-cc0-sillaBlanca"][0] == "legs"
+    if "sh3d-scopia-wood_bank" in roles_of:
+        assert {"seat", "back"} <= set(roles_of["sh3d-scopia-wood_bank"])
+
+
+def test_the_report_copies_the_psb_accuracies_or_says_why_not(tmp_path):
+    from dev.eval import segmentation as evaluation
+
+    direct = tmp_path / "direct.json"
+    direct.write_text(json.dumps({"chair": {"accuracy": 0.961234}, "table": {"accuracy": 0.97}}))
+    assert evaluation.psb_block(direct, log=lambda *_: None)["chair"]["accuracy"] == 0.9612
+    nested = tmp_path / "nested.json"
+    nested.write_text(json.dumps({"categories": {"Chair": {"accuracy_by_area": {"graph_cut": 0.95}}}}))
+    lines = []
+    block = evaluation.psb_block(nested, log=lines.append)
+    assert block["chair"]["accuracy"] == 0.95 and "table" not in block
+    assert any("table" in line for line in lines)
+    assert evaluation.psb_block(tmp_path / "missing.json", log=lines.append) is None
+    assert "could not be read" in lines[-1]
