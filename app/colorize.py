@@ -121,7 +121,7 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
         category = colorization.object_category(obj)
         try:
             reading = label_views.read_photo(obj, category, pixels, box=box, seed=options.seed, confirm=confirm,
-                                             name=path.name, segmentation=found)
+                                             name=path.name, segmentation=found, library=lib)
         except silhouette.AlignmentError as exc:
             # With several objects selected, the photo shows one of them: the others are left as they are.
             unfit.append(Notice(result.SKIPPED, f"{obj.name}: {exc}", (obj.name,)))

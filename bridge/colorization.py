@@ -163,7 +163,10 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
         resolved = replace(image_object, parts=tuple(replace(p, roles=tuple(match.parts[k]))
                                                      for k, p in enumerate(image_object.parts)))
         match_confidence = float(match.confidence)
-    plans = part_swatches.plan_parts(resolved, library, randomize=randomize, seed=seed, space=space)
+    if resolved.source == "photo":
+        plans = photo_plans(resolved, library, randomize=randomize, seed=seed, space=space)
+    else:
+        plans = part_swatches.plan_parts(resolved, library, randomize=randomize, seed=seed, space=space)
     note = seg.note
     if unusable:
         note = f"segmentation classifiers unusable ({unusable}): every component is {seg.roles[0]}"
@@ -172,6 +175,31 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
     plan = ObjectPlan(obj.name, category, resolved, np.asarray(polygon_component, dtype=np.int64), component_part,
                       area, plans, note, fallback, unusable, confidence, match_confidence)
     return _without_empty_parts(plan)
+
+
+# A photo part's swatches are ranked by the palette they are written with, not the library's own: a
+# recolourable swatch takes the photo's colour anyway, so what tells swatches apart is how much light
+# and dark detail they keep around it (a white plastic seat is smooth, most fabrics are not), and a
+# natural one is judged after its shift toward the colour. The written palettes of this many nearest library
+# swatches are compared (about 20 ms a part).
+PHOTO_CANDIDATES = 48
+
+
+def photo_plans(image_object, library, *, randomize: bool = False, seed: int = 0,
+                space: str = DEFAULT_SPACE) -> list:
+    """part_swatches.plan_parts for a photo's parts, the alternatives ranked by written distance (see above)."""
+    from ..core.textures import TOP_M, choose
+
+    plans = part_swatches.plan_parts(image_object, library, seed=seed, space=space, m=PHOTO_CANDIDATES)
+    out = []
+    for k, p in enumerate(plans):
+        ranked = tuple(sorted(p.matches, key=lambda m: m.distance))[:TOP_M]
+        chosen = 0
+        if ranked and randomize:  # as plan_parts picks among its alternatives
+            pick = choose(list(ranked), randomize=True, seed=seed * 1009 + k)
+            chosen = next(i for i, m in enumerate(ranked) if m is pick)
+        out.append(replace(p, matches=ranked, chosen=chosen))
+    return out
 
 
 def _without_empty_parts(plan: ObjectPlan) -> ObjectPlan:

@@ -34,6 +34,7 @@ SIZE = 96  # pixels of the square label renders: enough for a silhouette's IoU, 
 FILL = 0.92  # share of the frame the projected bounding box may fill
 SCENE = "FCOL label views"
 MEMO_LIMIT = 16
+RESEGMENT = True
 
 _memo: dict = {}
 last_seconds = {"render": 0.0, "cached": False}
@@ -214,12 +215,14 @@ class PhotoReading:
 
 
 def read_photo(obj, category: str, pixels, *, box=None, seed: int = 0, classifiers=None, confirm: bool = False,
-               name: str = "photo", segmentation=None) -> PhotoReading:
+               name: str = "photo", segmentation=None, library=None) -> PhotoReading:
     """Read a photo's colours role by role for `obj` (core/silhouette.py); changes nothing in the scene.
 
     Raises PhotoObjectError when no object is found in the photo (or in
     `box`, (x0, y0, x1, y1) pixels), and AlignmentError when the best view's
-    IoU is under silhouette.MIN_IOU, unless `confirm`.
+    IoU is under silhouette.MIN_IOU, unless `confirm`. With the texture
+    `library`, a role whose natural material cannot come in the colour read
+    is planned as paint (silhouette.reachable_material).
     """
     from ..core import photo_match, photo_parts
     from . import segment
@@ -242,12 +245,24 @@ def read_photo(obj, category: str, pixels, *, box=None, seed: int = 0, classifie
     reading = silhouette.read_roles(segmentation.image, segmentation.mask, views, seg.roles, seed=seed,
                                     refine=lambda image, mask, sil: photo_parts.refine_mask(image, mask, sil, seed))
     times["search_and_read"] = time.perf_counter() - t
+    if RESEGMENT and not np.array_equal(reading.mask, segmentation.mask):
+        # the object is what the refined mask holds: its parts by colour are found again inside it
+        t = time.perf_counter()
+        segmentation = photo_parts.with_mask(segmentation, reading.mask, seed=seed)
+        photo_object = photo_parts.image_object_from_segmentation(segmentation, category, name=name, seed=seed)
+        times["photo"] += time.perf_counter() - t
     if not confirm:
         silhouette.check_confidence(reading)
     stats = photo_match.role_stats(vertices, triangles, seg.tri_component, seg.component_role, seg.roles)
+    # the roles the view reads too little of take the part this matching gives them: area and layout,
+    # and where each role's outline lies over the photo's parts (photo_match.W_OVERLAP)
+    labels = np.asarray(segmentation.labels)
+    n_parts = len(photo_object.parts)
+    votes = {role: np.bincount(labels[(reading.aligned == r) & (labels >= 0)], minlength=n_parts)[:n_parts]
+             for r, role in enumerate(seg.roles)}
     match = photo_match.match_photo_parts(
         [{"area": p.area, "centroid_y": p.centroid_y, "extent_y": p.extent_y,
-          "material_category": p.material_category} for p in photo_object.parts], stats)
+          "material_category": p.material_category} for p in photo_object.parts], stats, votes=votes)
     image_object, how = silhouette.aligned_image_object(photo_object, reading, seg.roles, match.parts,
-                                                        present={s.role for s in stats})
+                                                        present={s.role for s in stats}, library=library)
     return PhotoReading(image_object, photo_object, reading, segmentation, how, times, views)

@@ -378,14 +378,20 @@ def confidence_of(costs: np.ndarray, labels: np.ndarray, role_area: np.ndarray, 
 
 
 def match_photo_parts(photo_parts: list[dict], stats: list[RoleStats], material_of_role: dict | None = None,
-                      *, weights: dict | None = None) -> PhotoMatch:
-    """The assignment of the model's roles to the photo's parts that fits best (module docstring)."""
+                      *, weights: dict | None = None, votes: dict | None = None) -> PhotoMatch:
+    """The assignment of the model's roles to the photo's parts that fits best (module docstring).
+
+    `votes` (role -> pixel count per photo part, in the order given, from
+    the silhouette-aligned label view) adds W_OVERLAP times `overlap_terms`.
+    """
     unknown = set(weights or {}) - set(TERMS)
     if unknown:
         raise PhotoMatchError(f"unknown cost weights {sorted(unknown)}; known: {', '.join(TERMS)}")
     w = dict(WEIGHTS, **(weights or {}))
     order, role_names, labels, terms, role_area = assignment_terms(photo_parts, stats, material_of_role)
     costs = terms @ np.array([w[k] for k in TERMS])
+    if votes:
+        costs = costs + W_OVERLAP * overlap_terms(labels, tuple(role_names), order, votes)
     best = int(np.argmin(costs))  # first minimum: ties go by the canonical enumeration
     parts = [[] for _ in photo_parts]
     for role, k in zip(role_names, labels[best]):
@@ -402,19 +408,31 @@ def match_photo_parts(photo_parts: list[dict], stats: list[RoleStats], material_
 
 # --- the aligned view's overlap (core/silhouette.py) ---------------------------------------------------
 
-W_OVERLAP = 10.0  # per unit of the visible area whose aligned role lies in another photo part
+# Both chosen on train render objects only (dev.eval.photo_match, test.aligned.tuning_on_train).
+W_OVERLAP = 10.0
+# "area": the shares are of all roles' visible pixels together, so a large role's outline counts more;
+# "role": each role's share of its own pixels, the roles then averaged, so a handle or a leg counts as
+# much as a body.
+OVERLAP_NORM = "area"
+OVERLAP_NORMS = ("area", "role")
 
 
-def overlap_terms(labels: np.ndarray, roles: tuple, order: np.ndarray, votes: dict) -> np.ndarray:
+def overlap_terms(labels: np.ndarray, roles: tuple, order: np.ndarray, votes: dict,
+                  norm: str | None = None) -> np.ndarray:
     """Per assignment, the share of the aligned view's role pixels that fall outside the part given to their role.
 
     `labels`, `roles` and `order` are assignment_terms' (canonical parts);
     `votes` maps a role to its pixel counts per photo part in the order the
-    parts were given (from the aligned label view over the photo's parts).
+    parts were given (from the aligned label view over the photo's parts);
+    `norm` (default OVERLAP_NORM) one of OVERLAP_NORMS.
     """
+    norm = OVERLAP_NORM if norm is None else norm
+    if norm not in OVERLAP_NORMS:
+        raise PhotoMatchError(f"unknown overlap normalisation {norm!r}; known: {', '.join(OVERLAP_NORMS)}")
     rank = np.empty(len(order), dtype=np.int64)
     rank[order] = np.arange(len(order))  # given part -> canonical index
     total = sum(float(np.sum(v)) for v in votes.values()) or 1.0
+    voting = sum(1 for j, role in enumerate(roles) if np.sum(votes.get(role, ())) > 0) or 1
     out = np.zeros(len(labels))
     for j, role in enumerate(roles):
         v = np.asarray(votes.get(role, ()), dtype=np.float64)
@@ -422,5 +440,6 @@ def overlap_terms(labels: np.ndarray, roles: tuple, order: np.ndarray, votes: di
             continue
         canonical = np.zeros(len(order))
         canonical[rank[:len(v)]] = v[:len(order)]
-        out += (v.sum() - canonical[labels[:, j]]) / total
+        outside = v.sum() - canonical[labels[:, j]]
+        out += outside / total if norm == "area" else outside / v.sum() / voting
     return out

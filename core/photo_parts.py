@@ -516,6 +516,15 @@ def segment_object(image, *, mask=None, box=None, seed: int = 0, max_parts: int 
     return Segmentation(crop, sub, labels, (x0, y0, x1, y1), (H, W), method, scores)
 
 
+def with_mask(seg: Segmentation, mask: np.ndarray, *, seed: int = 0, max_parts: int = MAX_PARTS) -> Segmentation:
+    """The same crop with another mask of it (refined by the model's silhouette), its parts found again inside."""
+    mask = np.asarray(mask, dtype=bool)
+    if mask.shape != seg.mask.shape:
+        raise PhotoObjectError("bad_mask", f"the mask is {mask.shape}, the crop {seg.mask.shape}")
+    labels, scores = find_parts(seg.image, mask, max_parts=max_parts, seed=seed)
+    return Segmentation(seg.image, mask, labels, seg.source_box, seg.source_shape, f"{seg.method} refined", scores)
+
+
 def _layout(rows: np.ndarray, top: int, bottom: int) -> dict:
     """Vertical layout of a part's pixel rows in an object spanning rows [top, bottom).
 

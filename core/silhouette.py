@@ -63,6 +63,13 @@ REFINE_ROUNDS = 2
 ERODE_SHARE = 0.02        # of the object's long side, at least one pixel
 DARK_DL = 22.0            # CIELAB L this far under the role's median: shadow or cavity, dropped
 MIN_ROLE_PIXELS = 60      # at working size (about 320 px on the long side)
+# A role whose usual material is a natural one (wood, metal) but whose colour read from the photo lies
+# farther than this (CIELAB) from every colour that material's swatches come in is painted or laminated
+# (a white LACK table, a black metal frame): it is planned as paint, which takes any colour, instead of
+# the nearest wood that stays brown. Half the shift a natural swatch may make (recolour.MAX_NATURAL_SHIFT
+# 15): a colour nearer than that is one the natural swatch itself reaches. Fixed, not fitted to photos.
+NATURAL_REACH = 7.5
+PAINTED = "paint"
 
 
 class AlignmentError(ColorizerError):
@@ -341,7 +348,29 @@ def write_mask_png(path, image: np.ndarray, reading: RoleReading) -> Path:
 
 # --- the image object --------------------------------------------------------------------------------
 
-def aligned_image_object(photo_object, reading: RoleReading, role_names, match_parts, present=None) -> tuple:
+def reachable_material(roles, palette, library) -> str | None:
+    """The material category a photo part is planned in; None: its roles' usual one (part_swatches.part_material).
+
+    The usual material when it can come in the part's colour, else PAINTED
+    (NATURAL_REACH says when). `library` is the texture library whose
+    swatches bound each natural category's colours.
+    """
+    from types import SimpleNamespace
+
+    from . import materials, part_swatches, recolour
+
+    usual = part_swatches.part_material(SimpleNamespace(material_category=None, roles=tuple(roles)))
+    if library is None or materials.category(usual).recolourable:
+        return None
+    gamut = library.gamut(usual)
+    if gamut is None:
+        return None
+    lab = srgb_to_lab(recolour.target_colour(np.asarray(palette.colors, dtype=np.float64)))
+    return PAINTED if float(np.linalg.norm(gamut.clamp_lab(lab) - lab)) > NATURAL_REACH else None
+
+
+def aligned_image_object(photo_object, reading: RoleReading, role_names, match_parts, present=None,
+                         library=None) -> tuple:
     """(image object with one part per role, {role: "read" | "matched"}) from a photo's roleless image object.
 
     `photo_object` is core.photo_parts.image_object_from_photo's; `role_names`
@@ -369,12 +398,14 @@ def aligned_image_object(photo_object, reading: RoleReading, role_names, match_p
             y0, y1 = (bbox(reading.mask) or (0, 0, 0, h))[1::2]
             height = max(y1 - y0, 1)
             low, high = (y1 - rows.max() - 1) / height, (y1 - rows.min()) / height
-            parts.append(Part((role,), None, reading.palettes[role], reading.pixel_counts[role] / total,
+            parts.append(Part((role,), reachable_material((role,), reading.palettes[role], library),
+                              reading.palettes[role], reading.pixel_counts[role] / total,
                               float((y1 - rows.mean() - 0.5) / height), float(high - low)))
             how[role] = "read"
         else:
             source = base[matched.get(role, largest)]
-            parts.append(Part((role,), source.material_category, source.palette, 0.0, source.centroid_y,
+            parts.append(Part((role,), source.material_category or reachable_material((role,), source.palette, library),
+                              source.palette, 0.0, source.centroid_y,
                               source.extent_y))
             how[role] = "matched"
     origin = dict(photo_object.origin, method="aligned", view=list(reading.view_angles), iou=round(reading.iou, 4))

@@ -53,6 +53,7 @@ def test_every_method_gives_a_finite_distance(scene):
     for method, result in case["methods"].items():
         assert math.isfinite(result["distance"]) and result["distance"] >= 0, method
         assert math.isfinite(result["weighted"]), method
+        assert math.isfinite(result["symmetric"]) and result["symmetric"] >= 0, method
         assert len(result["part_distances"]) == case["visible_parts"]
 
 
@@ -96,11 +97,49 @@ def test_derangement_moves_every_part():
 
 
 def test_summary_margins_are_baseline_minus_paper():
-    cases = [{"category": "chair", "methods": {m: {"distance": d, "weighted": d} for m, d in
-                                                zip(ev.METHODS, (10.0 + i, 20.0 + i, 30.0, 10.0 + i))}}
+    values = {"paper": 10.0, "whole_object": 20.0, "flat_dominant": 15.0, "random_swatch": 30.0,
+              "random_correspondence": 10.0}
+    cases = [{"category": "chair", "methods": {m: {"distance": values[m] + (i if m != "random_swatch" else 0),
+                                                   "weighted": values[m], "symmetric": values[m] + 2 * i}
+                                               for m in ev.METHODS}}
              for i in range(3)]
     summary = ev.summarise(cases)
     assert summary["paper"]["mean_palette_distance"] == 11.0
+    assert summary["paper"]["mean_symmetric_distance"] == 12.0
     assert summary["whole_object"]["paper_margin"]["absolute"] == 10.0
+    assert summary["flat_dominant"]["paper_margin_symmetric"]["absolute"] == 5.0
     assert summary["random_swatch"]["paper_margin"]["relative"] == round(19.0 / 30.0, 4)
     assert summary["random_correspondence"]["paper_margin"]["paper_better_share"] == 0.0
+
+
+def test_symmetric_distance_counts_colours_the_render_adds():
+    from furniture_colorizer.core.palette import Palette
+
+    reference = np.tile([0.8, 0.1, 0.1], (5, 1))
+    rendered = np.array([[0.8, 0.1, 0.1]] * 4 + [[0.1, 0.1, 0.9]])  # one bin the reference lacks
+    palette = Palette(rendered, np.full(5, 0.2))
+    one_way = ev.part_distances([reference], [palette])[0]
+    both = ev.part_symmetric([reference], [palette])[0]
+    assert one_way < 1e-6 < both
+
+
+def test_flat_dominant_paints_every_part_one_flat_colour(scene):
+    from furniture_colorizer.bridge import colorization
+
+    plan = colorization.plan_object(scene["obj"], scene["record"]["category"], scene["reference"],
+                                    library=scene["library"], seed=0)
+    mats, _ = ev.method_materials("flat_dominant", plan, scene["library"], np.random.default_rng(0))
+    assert len(mats) == len(plan.plans) and len({m.name for m in mats}) == 1
+    palette = scene["reference"].palette
+    heaviest = np.asarray(palette.colors[int(np.argmax(palette.weights))])
+    base = next(n for n in mats[0].node_tree.nodes if n.type == "BSDF_PRINCIPLED").inputs["Base Color"]
+    linear = np.where(heaviest <= 0.04045, heaviest / 12.92, ((heaviest + 0.055) / 1.055) ** 2.4)
+    assert np.allclose(base.default_value[:3], linear, atol=1e-3)
+    assert math.isfinite(scene["case"]["methods"]["flat_dominant"]["symmetric"])
+
+
+def test_a_case_run_twice_gives_identical_numbers(scene):
+    """The same case again (Cycles seed, K-means seeds, the case's own generators): the very same report."""
+    again = ev.evaluate_case(bpy, scene["obj"], scene["record"]["category"], scene["reference"], scene["library"],
+                             seed=0, workdir=scene["workdir"], case_key=scene["record"]["id"])
+    assert again == scene["case"]

@@ -215,3 +215,28 @@ def test_role_stats_bad_mesh_raises(broken):
     with pytest.raises(pm.PhotoMatchError):
         pm.role_stats(args["vertices"], args["triangles"], args["tri_component"], args["component_role"], CHAIR,
                       args["view"])
+
+
+def test_the_aligned_views_votes_swap_roles_that_area_and_layout_cannot_tell_apart():
+    # a POANG-style chair: frame and cushion of one area and one layout; the outline says which is which
+    stats = [stat("frame", 0.5, 0.5, 0.0, 1.0), stat("cushion", 0.5, 0.5, 0.0, 1.0)]
+    photo = [part(0.5, 0.5, 0.0, 1.0), part(0.5, 0.5, 0.0, 1.0)]
+    plain = as_map(pm.match_photo_parts(photo, stats))
+    votes = {"frame": [10, 900], "cushion": [800, 30]}  # pixels of each role over photo parts 0 and 1
+    voted = as_map(pm.match_photo_parts(photo, stats, votes=votes))
+    assert voted == {"frame": 1, "cushion": 0}
+    swapped = as_map(pm.match_photo_parts(photo, stats, votes={"frame": [900, 10], "cushion": [30, 800]}))
+    assert swapped == {"frame": 0, "cushion": 1}
+    assert plain in (voted, swapped)  # without votes it is one of them, by the enumeration's order
+
+
+def test_per_role_overlap_counts_a_small_role_as_much_as_a_large_one():
+    labels = np.array([[0, 0], [0, 1]])  # alternatives: handle with the body's part, or in part 1
+    order = np.array([0, 1])
+    votes = {"body": [1000, 0], "handle": [2, 18]}
+    area = pm.overlap_terms(labels, ("body", "handle"), order, votes, "area")
+    role = pm.overlap_terms(labels, ("body", "handle"), order, votes, "role")
+    assert area[0] - area[1] == pytest.approx(16 / 1020)
+    assert role[0] - role[1] == pytest.approx(0.8 / 2)
+    with pytest.raises(ColorizerError):
+        pm.overlap_terms(labels, ("body", "handle"), order, votes, "pixels")

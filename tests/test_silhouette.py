@@ -172,3 +172,27 @@ def test_the_mask_png_shows_what_was_read(tmp_path):
     assert (pixels[r0][:, 0].astype(int) > pixels[r0][:, 1].astype(int) + 50).all()
     with pytest.raises(ValueError):
         sil.write_png(tmp_path / "bad.png", np.zeros((4, 4), np.uint8))
+
+
+class _Library:
+    """A texture library stand-in: wood comes only in browns, paint has no gamut (it takes any colour)."""
+
+    def gamut(self, category):
+        from furniture_colorizer.core import recolour
+
+        browns = [(0.45, 0.3, 0.18), (0.6, 0.42, 0.25), (0.3, 0.2, 0.12), (0.7, 0.55, 0.35), (0.5, 0.38, 0.3)]
+        return recolour.Gamut(browns) if category == "wood" else None
+
+
+def test_a_white_or_black_part_of_a_wooden_role_is_planned_as_paint():
+    from furniture_colorizer.core.palette import Palette
+
+    def palette(rgb):
+        return Palette(np.tile(rgb, (5, 1)), np.full(5, 0.2))
+
+    lib = _Library()
+    assert sil.reachable_material(("top",), palette((0.95, 0.95, 0.96)), lib) == sil.PAINTED
+    assert sil.reachable_material(("frame",), palette((0.03, 0.03, 0.03)), lib) == sil.PAINTED
+    assert sil.reachable_material(("top",), palette((0.5, 0.35, 0.2)), lib) is None  # a wood colour: wood
+    assert sil.reachable_material(("seat",), palette((0.95, 0.95, 0.96)), lib) is None  # fabric takes any colour
+    assert sil.reachable_material(("top",), palette((0.95, 0.95, 0.96)), None) is None

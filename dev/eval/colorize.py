@@ -33,6 +33,9 @@ different models where there are enough). For each (model, reference) case:
      part-pixel-share weighted mean is reported beside it, and for the paper
      the retrieval distance of its swatches' own palettes (no render), which
      separates what the library offers from what rendering changes.
+     Beside it the symmetric distance: per part the mean of equation 2 both
+     ways (reference -> render and render -> reference), so that colours the
+     render adds but the reference lacks count too.
 
 Methods, side by side on the same cases, segmentation and camera:
 
@@ -41,6 +44,8 @@ Methods, side by side on the same cases, segmentation and camera:
   whole_object           one swatch everywhere: the swatch nearest the
                          reference's whole-object palette, within the material
                          category of its largest part (largest with swatches)
+  flat_dominant          the whole model one flat colour: the reference's heaviest
+                         palette colour (what a user would try first)
   random_swatch          per part a seeded random swatch of its material category
   random_correspondence  per-part retrieval, but segmented part i wears the
                          swatch retrieved for reference part perm(i), perm a
@@ -54,11 +59,27 @@ in the baselines' random draws or permutation; the report counts such parts.
 
 "From my photo": up to --photos IKEA product crops (research photos, seeded,
 spread over their furniture categories) go through
-core.photo_parts.image_object_from_photo; found_share is the share with a
-mask and parts. Each found photo colorizes a seeded held-out model of its
-category (plan_object matches the roleless photo parts to the model's roles
-by area and height, core/photo_match.py) and is measured as above against the
-photo's part palettes, beside the same baselines. The photos and every
+core.photo_parts.segment_object; found_share is the share with a mask and
+parts. Each found photo colorizes a seeded held-out model of its category
+and is rendered from the view the silhouette search chose for it, with four
+methods side by side:
+
+  aligned        bridge.label_views.read_photo: the model's role-label views
+                 searched for the photo mask's outline, the mask refined by
+                 the aligned silhouette and its parts found again inside it,
+                 each role's colours read under its part of the view (roles
+                 read too little of take the part the matching by area,
+                 layout and the view's overlap gives them); a role whose
+                 natural material cannot come in its colour is painted;
+                 swatches ranked by their written palettes
+  area_layout    the roleless photo parts matched to the model's roles by
+                 area and height alone (core/photo_match.py), as before
+  whole_object   one swatch everywhere, as for the render references
+  flat_dominant  the whole model in the photo object's heaviest colour
+
+Each is scored per photo part: the photo pixels of the part that the
+aligned render covers, against the render's pixels there, equation 2 photo
+-> render and symmetric (the mean of both directions). The photos and every
 render stay in a temporary folder outside the repository, deleted at the
 end; the report holds numbers only.
 """
@@ -90,7 +111,7 @@ COMMAND = "make eval-colorize"
 MODELS = paths.MODELS
 PHOTOS = paths.PHOTOS
 REPORT = paths.REPORTS / "colorize.json"
-METHODS = ("paper", "whole_object", "random_swatch", "random_correspondence")
+METHODS = ("paper", "whole_object", "flat_dominant", "random_swatch", "random_correspondence")
 
 # Sized so the default run (about 100 cases and 40 photos) takes well under
 # 15 minutes on two shared cores; Cycles at this size is ~0.2 s a render.
@@ -279,6 +300,8 @@ def method_materials(method: str, plan, library, rng: np.random.Generator) -> tu
         swatch = library.top_matches(reference.palette.colors, category, m=1, space=DEFAULT_SPACE)[0].swatch
         mats = [materials.swatch_material(swatch) if k in served else m for k, m in enumerate(mats)]
         note = category
+    elif method == "flat_dominant":
+        return [dominant_flat(plan, plan.image_object.palette)] * len(parts), None
     elif method == "random_swatch":
         for k in served:
             pool = swatches_of(library, parts[k].material_category)
@@ -289,6 +312,15 @@ def method_materials(method: str, plan, library, rng: np.random.Generator) -> tu
             mats[k] = materials.swatch_material(parts[served[perm[i]]].match.swatch)
         note = "deranged" if len(served) >= 2 else "identity"
     return mats, note
+
+
+def dominant_flat(plan, palette):
+    """One flat material in the palette's heaviest colour, of the material category of the plan's largest part."""
+    from furniture_colorizer.bridge import materials
+
+    colour = np.asarray(palette.colors[int(np.argmax(palette.weights))], dtype=np.float64)
+    largest = max(range(len(plan.plans)), key=lambda k: plan.image_object.parts[k].area)
+    return materials.flat_material(plan.plans[largest].material_category, colour)
 
 
 def paint(obj, plan, method: str, library, rng: np.random.Generator):
@@ -314,6 +346,12 @@ def part_palettes(rgb: np.ndarray, labels: np.ndarray, parts: list, seed: int = 
 def part_distances(references: list, palettes: list, space: str = DEFAULT_SPACE) -> list:
     """Equation 2 from each reference part's palette (the query) to its rendered palette."""
     return [palette_distance(np.asarray(r), p.colors, space) for r, p in zip(references, palettes)]
+
+
+def part_symmetric(references: list, palettes: list, space: str = DEFAULT_SPACE) -> list:
+    """The mean of equation 2 both ways per part: colours the render adds but the reference lacks count too."""
+    return [(palette_distance(np.asarray(r), p.colors, space) + palette_distance(p.colors, np.asarray(r), space)) / 2
+            for r, p in zip(references, palettes)]
 
 
 def evaluate_case(bpy, obj, category: str, reference, library, *, seed: int, workdir: Path,
@@ -349,7 +387,9 @@ def evaluate_case(bpy, obj, category: str, reference, library, *, seed: int, wor
         note = paint(obj, plan, method, library, rng)
         palettes = part_palettes(render_beauty(bpy, workdir), labels, visible, seed)
         d = part_distances(refs, palettes)
+        sym = part_symmetric(refs, palettes)
         case["methods"][method] = {"distance": float(np.mean(d)), "weighted": float(np.dot(share, d)),
+                                   "symmetric": float(np.mean(sym)),
                                    "part_distances": [round(x, 3) for x in d]}
         if note:
             case["methods"][method]["note"] = note
@@ -374,8 +414,11 @@ def summarise(cases: list, methods=METHODS, seed: int = SEED) -> dict:
     for m in methods:
         d = np.array([c["methods"][m]["distance"] for c in scored])
         w = np.array([c["methods"][m]["weighted"] for c in scored])
+        sym = np.array([c["methods"][m]["symmetric"] for c in scored])
         out[m] = {"mean_palette_distance": round(float(d.mean()), 3) if len(d) else None,
                   "ci95": bootstrap_ci(d, seed),
+                  "mean_symmetric_distance": round(float(sym.mean()), 3) if len(sym) else None,
+                  "symmetric_ci95": bootstrap_ci(sym, seed),
                   "pixel_weighted_mean_palette_distance": round(float(w.mean()), 3) if len(w) else None,
                   "cases": len(d)}
     if "paper" not in methods or not scored:
@@ -395,6 +438,11 @@ def summarise(cases: list, methods=METHODS, seed: int = SEED) -> dict:
             "ci95": bootstrap_ci(gap, seed),
             "paper_better_share": round(float(np.mean(gap > 0)), 3),
         }
+        sym_gap = (np.array([c["methods"][m]["symmetric"] for c in scored])
+                   - np.array([c["methods"]["paper"]["symmetric"] for c in scored]))
+        out[m]["paper_margin_symmetric"] = {"absolute": round(float(sym_gap.mean()), 3),
+                                            "ci95": bootstrap_ci(sym_gap, seed),
+                                            "paper_better_share": round(float(np.mean(sym_gap > 0)), 3)}
     if "random_correspondence" in methods:
         out["random_correspondence"]["identity_cases"] = sum(
             1 for c in scored if c["methods"]["random_correspondence"].get("note") == "identity")
@@ -450,18 +498,29 @@ def photo_materials(method: str, obj, category: str, reading, library, seed: int
 
     if method == "aligned":
         plan = colorization.plan_object(obj, category, reading.image_object, library=library, seed=seed)
-        return plan.polygon_part, [colorization.part_material(p) for p in plan.plans]
+        return plan.polygon_part, [colorization.part_material(p) for p in plan.plans], plan
     plan = colorization.plan_object(obj, category, reading.photo_object, library=library, seed=seed)
     if method == "area_layout":
-        return plan.polygon_part, [colorization.part_material(p) for p in plan.plans]
+        return plan.polygon_part, [colorization.part_material(p) for p in plan.plans], plan
     if method == "whole_object":
         mats, _ = method_materials("whole_object", plan, library, None)
-        return plan.polygon_part, mats
-    palette = reading.photo_object.palette  # flat_dominant: the photo object's heaviest colour everywhere
-    colour = np.asarray(palette.colors[int(np.argmax(palette.weights))], dtype=np.float64)
-    largest = max(range(len(plan.plans)), key=lambda k: plan.image_object.parts[k].area)
-    flat = materials.flat_material(plan.plans[largest].material_category, colour)
-    return np.zeros_like(plan.polygon_part), [flat]
+        return plan.polygon_part, mats, plan
+    # flat_dominant: the photo object's heaviest colour everywhere
+    return np.zeros_like(plan.polygon_part), [dominant_flat(plan, reading.photo_object.palette)], plan
+
+
+def plan_parts_data(plan) -> list:
+    """Per part of a plan: its roles, material category, target colour and the swatch written (for review)."""
+    from furniture_colorizer.core.palette import to_hex
+
+    out = []
+    for p in plan.plans:
+        m = p.match
+        out.append({"roles": list(p.roles), "material": p.material_category, "target": to_hex(p.flat_color),
+                    "swatch": m.swatch.id if m else None,
+                    "written": to_hex(m.swatch.tint) if m is not None and m.swatch.tint is not None else None,
+                    "distance": round(float(m.distance), 2) if m else None})
+    return out
 
 
 def region_distances(photo_rgb, photo_parts_map, render_rgba, seed: int) -> dict:
@@ -487,7 +546,8 @@ def region_distances(photo_rgb, photo_parts_map, render_rgba, seed: int) -> dict
         return {}
     return {"distance": float(np.mean(forward)),
             "symmetric": float(np.mean([(a + b) / 2 for a, b in zip(forward, backward)])),
-            "regions": len(forward), "render_iou": round(float(score), 4)}
+            "regions": len(forward), "render_iou": round(float(score), 4),
+            "per_region": [[n, round(a, 1), round(b, 1)] for n, a, b in zip(pixels, forward, backward)]}
 
 
 def run_photos(bpy, models: Path, records: list, photos: list, library, seed: int, workdir: Path,
@@ -526,22 +586,24 @@ def run_photos(bpy, models: Path, records: list, photos: list, library, seed: in
             t0 = time.time()
             try:
                 reading = lv.read_photo(obj, category, None, segmentation=seg, seed=seed, confirm=True,
-                                        name=f"photo{n}")
+                                        name=f"photo{n}", library=library)
                 a, e, f = reading.reading.view_angles
                 lv.place_camera(camera, ro_drawn(obj), a, e, f)  # the scoring camera: the chosen view
-                case = {"model": model_id, "category": category, "photo_parts": int(seg.labels.max()) + 1,
+                case = {"model": model_id, "category": category, "photo_parts": int(reading.segmentation.labels.max()) + 1,
                         **reading.data(), "methods": {}}
                 case["low_confidence"] = reading.reading.iou < silhouette.MIN_IOU
                 renders = {}
                 for method in PHOTO_METHODS:
-                    polygon_part, mats = photo_materials(method, obj, category, reading, library, seed)
+                    polygon_part, mats, plan = photo_materials(method, obj, category, reading, library, seed)
+                    if method == "aligned":
+                        case["aligned_parts"] = plan_parts_data(plan)
                     from furniture_colorizer.bridge import materials
 
                     materials.assign_parts(obj, polygon_part, mats)
                     bpy.context.scene.render.engine = "CYCLES"
                     rgba = ro.render_to(bpy, workdir / "beauty.png")
                     renders[method] = rgba
-                    d = region_distances(seg.image, seg.labels, rgba, seed)
+                    d = region_distances(reading.segmentation.image, reading.segmentation.labels, rgba, seed)
                     if d:
                         case["methods"][method] = d
             except ColorizerError as exc:
@@ -552,7 +614,7 @@ def run_photos(bpy, models: Path, records: list, photos: list, library, seed: in
             case["seconds"] = round(time.time() - t0, 2)
             cases.append(case)
             if sheet is not None:
-                sheet.append({"photo": path, "seg": seg, "reading": reading, "renders": renders,
+                sheet.append({"photo": path, "seg": reading.segmentation, "reading": reading, "renders": renders,
                               "case": case, "views": reading.views})
             row = "  ".join(f"{m} {case['methods'][m]['symmetric']:6.1f}" for m in PHOTO_METHODS
                             if m in case["methods"])
@@ -624,7 +686,8 @@ def print_table(report: dict) -> None:
     print(f"\nColorize by image: {report['counts']['cases']} cases ({report['counts']['models']} held-out models x "
           f"up to {report['counts']['references_per_model']} training references), Cycles "
           f"{RESOLUTION}x{RESOLUTION}, {SAMPLES} samples; mean equation-2 distance (CIELAB) per part, lower is better")
-    print(f"{'method':24s}{'distance':>10s}{'95% CI':>18s}{'margin':>9s}{'relative':>10s}{'paper wins':>12s}")
+    print(f"{'method':24s}{'distance':>10s}{'95% CI':>18s}{'margin':>9s}{'relative':>10s}{'paper wins':>12s}"
+          f"{'symmetric':>11s}{'sym margin':>12s}")
     for m in METHODS:
         row = methods[m]
         ci = row.get("ci95")
@@ -632,7 +695,9 @@ def print_table(report: dict) -> None:
         margin = row.get("paper_margin", {})
         print(f"{m:24s}{row['mean_palette_distance'] or math.nan:10.1f}{ci:>18s}"
               + (f"{margin['absolute']:9.1f}{margin['relative']:10.1%}{margin['paper_better_share']:12.0%}"
-                 if margin else ""))
+                 if margin else " " * 31)
+              + f"{row.get('mean_symmetric_distance') or math.nan:11.1f}"
+              + (f"{row['paper_margin_symmetric']['absolute']:12.1f}" if "paper_margin_symmetric" in row else ""))
     retrieval = methods["paper"].get("mean_retrieval_distance")
     if retrieval is not None:
         print(f"(paper, the chosen swatches' own palettes before rendering: {retrieval:.1f})")

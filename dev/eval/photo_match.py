@@ -203,29 +203,28 @@ def fidelity(cases: list) -> dict:
 
 # --- the aligned view (core/silhouette.py) on the renders' own label pass --------------------------------
 
-OVERLAP_GRID = (0.5, 1.0, 3.0, 10.0, 100.0)
+OVERLAP_GRID = (0.5, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
 TRUTH_FOV = 40.0  # the database renders' lens (dev/build/render_objects.place_camera)
+ALIGNED_TRAIN = 260  # train objects (seeded) the overlap weight is chosen on: about 2 s each
 
 
-def aligned_scores(models: Path, index: dict, cases: list, weights: np.ndarray, log=print) -> dict:
-    """The aligned view's role assignment on the test renders, beside the matching by area and layout.
+def aligned_cases(models: Path, index: dict, cases: list, weights: np.ndarray) -> list:
+    """Per render object: the aligned view read on its own label pass, and which assignment is exact.
 
-    Each test render object's "photo" is its model's label pass from the
+    Each render object's "photo" is its model's label pass from the
     render's own camera, its roles grouped into the object's parts: the
-    truth part of every pixel. The aligned method searches the model's
-    candidate views for that mask, gives every role read with enough pixels
-    the truth part most of its pixels lie in, and the other roles the part
-    the area/layout matching gave them. Exact: every role the render shows
-    (any pixel) in its own part.
+    truth part of every pixel. The candidate views of the model are searched
+    for that mask; every role read with enough pixels gives the truth part
+    most of its pixels lie in ("read" first), and, for the matching with the
+    overlap term, each role's aligned pixels vote for the parts they lie in.
+    Exact: every role the render shows (any pixel) in its own part.
     """
     from dev.build import render_objects as ro
     from furniture_colorizer.bridge import label_views as lv
     from furniture_colorizer.core import silhouette as sil
 
     objects = {o["id"]: o for o in json.loads((paths.DATABASE / "image_objects.json").read_text())["image_objects"]}
-    exact, baseline, ious, seconds = [], [], [], []
-    combined = {w: [] for w in OVERLAP_GRID}
-    with_materials = []
+    out = []
     for c in cases:
         obj = objects[c["id"]]
         arrays = load_arrays(models, index[obj["origin"]["model"]])
@@ -241,56 +240,106 @@ def aligned_scores(models: Path, index: dict, cases: list, weights: np.ndarray, 
         t0 = time.perf_counter()
         views = lv.label_views(arrays["vertices"], arrays["triangles"], tri_role, len(names))
         reading = sil.read_roles(np.full(truth.shape + (3,), 0.5), truth_roles >= 0, views, names)
-        seconds.append(time.perf_counter() - t0)
+        seconds = time.perf_counter() - t0
         read = sil.role_assignment(reading, truth, names)
-        # the matching's pick, for roles the view read too little of
-        order, stat_names, labels, terms, _ = (None, None, c["labels"], c["terms"], None)
-        pick = labels[int(np.argmin(terms @ weights))]
+        labels, terms = c["labels"], c["terms"]
         canonical_parts = np.lexsort(_part_keys(obj))
-        matched = {s.role: int(canonical_parts[k]) for s, k in zip(sorted(c["stats"], key=lambda s: s.role), pick)}
+        stat_roles = tuple(s.role for s in sorted(c["stats"], key=lambda s: s.role))
+
+        def exact_of(row) -> bool:
+            m = {r: int(canonical_parts[k]) for r, k in zip(stat_roles, row)}
+            return all(m.get(r) == part_of_role[r] for r in shown)
+
+        matched = {r: int(canonical_parts[k]) for r, k in zip(stat_roles, labels[int(np.argmin(terms @ weights))])}
         chosen = {r: read.get(r, matched.get(r)) for r in shown}
-        exact.append(all(chosen[r] == part_of_role[r] for r in shown))
-        # the matching with the aligned view's overlap as one more cost term
         votes = {names[r]: np.bincount(truth[(reading.aligned == r) & (truth >= 0)], minlength=len(obj["parts"]))
                  for r in range(len(names))}
-        overlap = pm.overlap_terms(labels, tuple(s.role for s in sorted(c["stats"], key=lambda s: s.role)),
-                                   canonical_parts, votes)
-        for w_overlap in OVERLAP_GRID:
-            pick2 = labels[int(np.argmin(terms @ weights + w_overlap * overlap))]
-            m2 = {s.role: int(canonical_parts[k]) for s, k in zip(sorted(c["stats"], key=lambda s: s.role), pick2)}
-            combined[w_overlap].append(all(m2.get(r) == part_of_role[r] for r in shown))
-        pick3 = labels[int(np.argmin(c["terms_material"] @ weights_vector(pm.WEIGHTS) + pm.W_OVERLAP * overlap))]
-        m3 = {s.role: int(canonical_parts[k]) for s, k in zip(sorted(c["stats"], key=lambda s: s.role), pick3)}
-        with_materials.append(all(m3.get(r) == part_of_role[r] for r in shown))
-        baseline.append(all(matched.get(r) == part_of_role[r] for r in shown))
-        ious.append(reading.iou)
-    return {"objects": len(cases), "exact": round(float(np.mean(exact)), 4),
-            "area_layout_exact": round(float(np.mean(baseline)), 4),
-            "median_iou": round(float(np.median(ious)), 4),
-            "matching_with_overlap": {str(w): round(float(np.mean(v)), 4) for w, v in combined.items()},
-            "overlap_weight_in_code": pm.W_OVERLAP,
-            "exact_share": round(float(np.mean(combined[pm.W_OVERLAP])) if pm.W_OVERLAP in combined else
-                                 float("nan"), 4),
-            "exact_share_with_materials": round(float(np.mean(with_materials)), 4),
-            "seconds_per_object_warm_or_cold": round(float(np.mean(seconds)), 3),
-            "truth": "the model's label pass from the render's camera (40 degree lens), roles grouped as the "
-                     "object's parts; the candidate views do not include that camera exactly"}
+        out.append({"id": c["id"], "category": c["category"], "terms": terms, "iou": reading.iou,
+                    "overlap": {n: pm.overlap_terms(labels, stat_roles, canonical_parts, votes, n)
+                                for n in pm.OVERLAP_NORMS},
+                    "exact": np.array([exact_of(row) for row in labels]),
+                    "read_exact": all(chosen[r] == part_of_role[r] for r in shown),
+                    "area_layout_exact": all(matched.get(r) == part_of_role[r] for r in shown),
+                    "seconds": seconds})
+    return out
 
 
-def aligned_report(models: Path = CACHE / "models") -> dict:
-    """The aligned view's role assignment on the test render objects, for other evaluations' reports."""
+def overlap_pick(row: dict, weights: np.ndarray, w_overlap: float, norm: str) -> int:
+    return int(np.argmin(row["terms"] @ weights + w_overlap * row["overlap"][norm]))
+
+
+def overlap_exact(rows: list, weights: np.ndarray, w_overlap: float, norm: str) -> float:
+    """The share of objects the matching with the overlap term at `w_overlap` gets exactly right."""
+    return float(np.mean([r["exact"][overlap_pick(r, weights, w_overlap, norm)] for r in rows])) if rows else \
+        float("nan")
+
+
+def aligned_scores(rows: list, weights: np.ndarray, train_rows: list | None = None) -> dict:
+    """The aligned view's role assignment on the test renders (rows), beside the matching by area and layout.
+
+    exact_share is the test objects' share at the code's W_OVERLAP and
+    OVERLAP_NORM; with `train_rows`, the setting the train objects pick is
+    reported beside it (and a note when it is not the code's).
+    """
+    settings = [(n, w) for n in pm.OVERLAP_NORMS for w in OVERLAP_GRID]
+    code = (pm.OVERLAP_NORM, pm.W_OVERLAP)
+    out = {"objects": len(rows), "exact": round(float(np.mean([r["read_exact"] for r in rows])), 4),
+           "area_layout_exact": round(float(np.mean([r["area_layout_exact"] for r in rows])), 4),
+           "median_iou": round(float(np.median([r["iou"] for r in rows])), 4),
+           "matching_with_overlap": {n: {str(w): round(overlap_exact(rows, weights, w, n), 4) for w in OVERLAP_GRID}
+                                     for n in pm.OVERLAP_NORMS},
+           "overlap_weight_in_code": pm.W_OVERLAP, "overlap_norm_in_code": pm.OVERLAP_NORM,
+           "exact_share": round(overlap_exact(rows, weights, code[1], code[0]), 4),
+           "seconds_per_object_warm_or_cold": round(float(np.mean([r["seconds"] for r in rows])), 3),
+           "by_category": {cat: [sum(1 for r in rows if r["category"] == cat
+                                     and r["exact"][overlap_pick(r, weights, code[1], code[0])]),
+                                 sum(1 for r in rows if r["category"] == cat)]
+                           for cat in sorted({r["category"] for r in rows})},
+           "unreachable": sum(1 for r in rows if not r["exact"].any()),
+           "truth": "the model's label pass from the render's camera (40 degree lens), roles grouped as the "
+                    "object's parts; the candidate views do not include that camera exactly",
+           "exact_share_is": "the matching by area and layout plus W_OVERLAP times the share of the aligned "
+                             "view's role pixels outside the part given to their role (OVERLAP_NORM); both "
+                             "chosen on train objects (dev.eval.photo_match, tuning_on_train), never on these"}
+    if train_rows:
+        scores = {s: overlap_exact(train_rows, weights, s[1], s[0]) for s in settings}
+        # ties: the code's setting, then the smaller weight, area before role
+        best = max(settings, key=lambda s: (round(scores[s], 6), s == code, -s[1], s[0] == "area"))
+        out["tuning_on_train"] = {
+            "objects": len(train_rows),
+            "exact_by_setting": {n: {str(w): round(scores[(n, w)], 4) for w in OVERLAP_GRID} for n in pm.OVERLAP_NORMS},
+            "best": {"norm": best[0], "weight": best[1], "train_exact": round(scores[best], 4)},
+            "test_exact_at_best": round(overlap_exact(rows, weights, best[1], best[0]), 4)}
+        if best != code:
+            out["note"] = f"the train objects now pick {best}, the code has {code}"
+    return out
+
+
+def aligned_report(models: Path = CACHE / "models", train: int = 0, seed: int = 0) -> dict:
+    """The aligned view's role assignment on the test render objects, for other evaluations' reports.
+
+    With `train` > 0, that many seeded train objects are read too and the
+    overlap weight the train objects pick is reported beside the code's.
+    """
     objects = json.loads((paths.DATABASE / "image_objects.json").read_text())["image_objects"]
     index = {m["id"]: m for m in json.loads((models / "index.json").read_text())["models"]}
     arrays, stats, cases = {}, {}, []
     for obj in objects:
-        if obj["source"] != "render" or len(obj["parts"]) < 2 or obj["split"] != "test":
+        if obj["source"] != "render" or len(obj["parts"]) < 2:
             continue
         name = obj["origin"]["model"]
         if name not in arrays:
             arrays[name] = load_model(models, index[name])
             stats[name] = stats_of(arrays[name], obj["category"])
         cases.append(case_of(obj, None, stats[name], arrays[name]["material_of_role"]))
-    return aligned_scores(models, index, cases, weights_vector(dict(pm.WEIGHTS, material=0.0)))
+    weights = weights_vector(dict(pm.WEIGHTS, material=0.0))
+    test = [c for c in cases if c["split"] == "test"]
+    train_rows = None
+    if train:
+        pool = [c for c in cases if c["split"] == "train"]
+        pick = np.random.default_rng(seed).choice(len(pool), min(train, len(pool)), replace=False)
+        train_rows = aligned_cases(models, index, [pool[i] for i in sorted(pick)], weights)
+    return aligned_scores(aligned_cases(models, index, test, weights), weights, train_rows)
 
 
 def _part_keys(obj: dict) -> tuple:
@@ -316,6 +365,8 @@ def main(argv=None) -> int:
     parser.add_argument("--report", type=Path, default=paths.REPORTS / "photo_match.json")
     parser.add_argument("--no-camera", action="store_true", help="skip the render-camera comparison (faster)")
     parser.add_argument("--no-aligned", action="store_true", help="skip the aligned view (needs Blender's bpy)")
+    parser.add_argument("--aligned-train", type=int, default=ALIGNED_TRAIN,
+                        help="train objects the aligned view's overlap weight is chosen on (0: none)")
     args = parser.parse_args(argv)
     given = argv if argv is not None else script_args()
     command = " ".join([".venv/bin/python", "-m", "dev.eval.photo_match"] + [shlex.quote(a) for a in given])
@@ -393,7 +444,7 @@ def main(argv=None) -> int:
             pm.CONFIDENCE_TEMPERATURE, pm.CONFIDENCE_COST):
         report["note"] = "the train grid now picks other constants than the code's (tuning_on_train)"
     if not args.no_aligned:
-        report["test"]["aligned"] = aligned_scores(args.models, index, test, no_material)
+        report["test"]["aligned"] = aligned_report(args.models, train=args.aligned_train)
     report["seconds"] = round(time.time() - started, 1)
 
     files.write_json(args.report, report, indent=2)
@@ -411,7 +462,8 @@ def main(argv=None) -> int:
         a = t["aligned"]
         print(f"  aligned view: exact {a['exact']:.3f} (area/layout matching on the same objects "
               f"{a['area_layout_exact']:.3f}), {a['objects']} objects, median IoU {a['median_iou']:.3f}; "
-              f"matching + overlap {a['matching_with_overlap']}")
+              f"matching + overlap {a['matching_with_overlap']}; exact_share {a['exact_share']}; "
+              f"train {a.get('tuning_on_train')}")
     if "note" in report:
         print("NOTE:", report["note"])
     print(f"wrote {args.report} in {report['seconds']} s")
