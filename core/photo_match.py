@@ -409,7 +409,7 @@ def match_photo_parts(photo_parts: list[dict], stats: list[RoleStats], material_
 # --- the aligned view's overlap (core/silhouette.py) ---------------------------------------------------
 
 # Both chosen on train render objects only (dev.eval.photo_match, test.aligned.tuning_on_train).
-W_OVERLAP = 10.0
+W_OVERLAP = 100.0
 # "area": the shares are of all roles' visible pixels together, so a large role's outline counts more;
 # "role": each role's share of its own pixels, the roles then averaged, so a handle or a leg counts as
 # much as a body.
