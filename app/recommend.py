@@ -8,7 +8,7 @@ scene's other writes, so "Apply Sample" can put on another one later.
 
 Theme strength (Options.theme_strength, core/theme_adapt.py): the chosen
 image objects' recolourable parts are adapted toward the theme before they
-are written, and E_C ranks the samples on those adapted palettes; the walls
+are written, and E_D and E_C rank the samples on those adapted palettes; the walls
 and floors among the objects take theme colours by lightness, as Retexture
 by Theme gives them. 0 is the paper's pure retrieval (walls and floors keep
 their materials). Locked objects keep their materials.

@@ -18,13 +18,15 @@ the palette of its current look (current_palette below); the other objects
 are re-optimised around the locked ones. A locked object keeps its
 materials: applying a sample does not rewrite it.
 
-Theme strength (core/theme_adapt.py): the MRF's E_C sees every state's image
-object adapted toward the theme on its own (its recolourable parts' palettes
-moved to theme colours, lightness order kept). The chosen objects are then
-adapted together (room_adapted, theme_adapt.assign_room): the room's largest
-recolourable part groups take distinct theme colours, as Retexture by Theme
-spreads them, and the final samples are ranked on E_C of those palettes
-(SceneProblem.room_e_c), so they are ranked by how the room will look;
+Theme strength (core/theme_adapt.py): the MRF's E_D and E_C see every state's
+image object adapted toward the theme on its own (its recolourable parts'
+palettes moved to theme colours, lightness order kept), so a state is judged
+as it will look, natural or not; E_C weighs theme_adapt.theme_gamma(gamma,
+strength). The chosen objects are then adapted together (room_adapted,
+theme_adapt.assign_room): the room's largest recolourable part groups take
+distinct theme colours, as Retexture by Theme spreads them, and the final
+samples are ranked on E_D and E_C of those palettes (SceneProblem.room_terms),
+so they are ranked by how the room will look;
 plan_sample hands the adapted image objects to colorization.plan_object.
 Strength 0 is the paper's pure retrieval. Walls and floors are no nodes; plan_surfaces gives their slots a
 theme colour by lightness, as Retexture by Theme does, mixed by the strength.
@@ -208,26 +210,41 @@ class SceneProblem:
     model: object = None
     areas: tuple = ()     # per node, the object's surface area (room_weights)
 
-    def room_e_c(self, config) -> float:
-        """E_C of a configuration on the palettes the room will be written with (room_adapted's).
+    def room_terms(self, configs) -> list:
+        """[(E_D, E_C)] of configurations on the palettes the room will be written with (room_adapted's).
 
-        The MRF's E_C adapts every state on its own (what a node's state can
-        know); the sample's objects are adapted together (theme_adapt.assign_room),
-        so the final samples are ranked on this one.
+        The MRF adapts every state on its own (what a node's state can know);
+        the sample's objects are adapted together (theme_adapt.assign_room),
+        so the final samples are ranked on these. E_D of all the configurations'
+        adapted palettes is computed in one call per category.
         """
-        sp = self.scheme
-        described = sp.describe(config)
-        free = [i for i, (_, ident) in enumerate(described) if i not in self.locks and ident is not None]
-        e_c = sum(float(sp.theme[i][int(config[i])]) for i in range(len(described)) if i not in free)
-        if free:
-            objs = [self.db.image_objects[described[i][1]] for i in free]
-            pals = adapter_of(self.db).room_palettes(objs, [self.areas[i] for i in free], self.theme,
-                                                     self.theme_strength)
-            from ..core.palette import srgb_to_lab
+        from ..core.palette import srgb_to_lab
 
-            lab = srgb_to_lab(np.clip(np.stack(pals), 0.0, 1.0))
-            e_c += float(self.model.theme_distance(np.asarray(self.theme), lab).sum() / self.model.theme_scale)
-        return e_c
+        sp = self.scheme
+        out, rows = [], {}
+        for c, config in enumerate(configs):
+            described = sp.describe(config)
+            free = [i for i, (_, ident) in enumerate(described) if i not in self.locks and ident is not None]
+            kept = [i for i in range(len(described)) if i not in free]
+            e_d = sum(float(sp.data[i][int(config[i])]) for i in kept)
+            e_c = sum(float(sp.theme[i][int(config[i])]) for i in kept)
+            if free:
+                objs = [self.db.image_objects[described[i][1]] for i in free]
+                pals = adapter_of(self.db).room_palettes(objs, [self.areas[i] for i in free], self.theme,
+                                                         self.theme_strength)
+                lab = srgb_to_lab(np.clip(np.stack(pals), 0.0, 1.0))
+                e_c += float(self.model.theme_distance(np.asarray(self.theme), lab).sum() / self.model.theme_scale)
+                for k, i in enumerate(free):
+                    rows.setdefault(described[i][0], []).append((c, lab[k]))
+            out.append([e_d, e_c])
+        for category, entries in rows.items():
+            energies = self.model.data_energy(category, np.stack([lab for _, lab in entries]))
+            for (c, _), e in zip(entries, energies):
+                out[c][0] += float(e)
+        return [tuple(v) for v in out]
+
+    def room_e_c(self, config) -> float:
+        return self.room_terms([config])[0][1]
 
     def sample(self, *, seed: int = 0, top_k: int = 10, progress=None, max_sweeps: int = MAX_SWEEPS,
                max_seconds: float = MAX_SECONDS) -> dict:
@@ -250,10 +267,12 @@ class SceneProblem:
         theme = [list(c) for c in self.theme]
         locked_names = sorted(nodes[i].name for i in self.locks)
         room = self.theme_strength > 0 and self.db is not None and self.model is not None
-        for config, energy in zip(result.configs, result.energies):
+        room_terms = self.room_terms(result.configs) if room else None
+        for n, (config, energy) in enumerate(zip(result.configs, result.energies)):
             terms = sp.terms(config)
             if room:
-                terms["E_C"] = self.room_e_c(config)
+                # E_S stays the MRF's: its independent edges count the states' own adapted E_D.
+                terms["E_D"], terms["E_C"] = room_terms[n]
                 energy = terms["E_D"] + sp.beta * terms["E_S"] + sp.gamma * terms["E_C"]
             choice = {}
             for node, (_, ident) in zip(nodes, sp.describe(config)):
@@ -275,8 +294,9 @@ def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: 
                   gamma: float = sm.GAMMA, locks=None, theme_strength: float = DEFAULT_STRENGTH) -> SceneProblem:
     """Check the request and build the scene's MRF (reads the locked objects' current looks).
 
-    With a theme strength above 0, E_C of every state is measured on its image
-    object adapted toward the theme (what plan_sample will write).
+    With a theme strength above 0, E_D and E_C of every state are measured on
+    its image object adapted toward the theme (what plan_sample will write),
+    and E_C weighs theme_adapt.theme_gamma(gamma, strength).
     """
     nodes = list(nodes)
     if not nodes:
@@ -321,7 +341,8 @@ def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: 
                 by_cat[node.category] = adapter.palettes(objs, theme_rgb, strength) if objs else None
             theme_palettes.append(by_cat[node.category])
     try:
-        sp = sm.build_problem(model, db, [n.category for n in nodes], theme_rgb, beta=beta, gamma=gamma,
+        sp = sm.build_problem(model, db, [n.category for n in nodes], theme_rgb, beta=beta,
+                              gamma=theme_adapt.theme_gamma(gamma, strength),
                               locks=core_locks, theme_palettes=theme_palettes)
     except sm.SchemeModelError as exc:
         raise ColorizerError(f"Cannot build the scheme problem: {exc}") from None

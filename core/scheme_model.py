@@ -577,8 +577,11 @@ def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float
     states: per node a list of image object ids to choose from (None: every
     image object of its category).
     theme_palettes: per node None or (S, 5, 3) sRGB palettes of its states
-    for E_C alone, the palettes that will be written when they differ from
-    the stored ones (core/theme_adapt.py); E_D and E_S keep the stored ones.
+    as they will be written when they differ from the stored ones
+    (core/theme_adapt.py). E_C and E_D are measured on them: E_D so that the
+    sampler prefers states that stay natural once adapted, not states that
+    were natural before. E_S keeps the stored ones (its matrices are shared
+    by every theme; per theme they would cost more than the whole sampling).
     """
     categories = list(categories)
     if not categories:
@@ -631,6 +634,7 @@ def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float
         raise SchemeModelError(f"theme palettes are given for {len(theme_palettes)} nodes, "
                                f"the scene has {len(categories)}")
     theme_labs = list(labs)
+    adapted_data = {}
     for i, pal in enumerate(theme_palettes or ()):
         if pal is None:
             continue
@@ -639,6 +643,11 @@ def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float
             raise SchemeModelError(f"the theme palettes of node {i} are of shape {pal.shape}, "
                                    f"its states' palettes {labs[i].shape}")
         theme_labs[i] = srgb_to_lab(np.clip(pal, 0.0, 1.0))
+        # Nodes of one category share their states' adapted palettes (the same array): E_D once for them.
+        key = (keys[i], id(theme_palettes[i]))
+        if key not in adapted_data:
+            adapted_data[key] = model.data_energy(categories[i], theme_labs[i])
+        data[i] = adapted_data[key]
     theme_terms = [np.zeros(len(ids[i])) if theme_rgb is None
                    else model.theme_distance(theme_rgb, theme_labs[i]) / model.theme_scale
                    for i in range(len(categories))]

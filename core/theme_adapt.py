@@ -35,7 +35,7 @@ theme colour nearest it; steps 3 and 4 are the same per object.
 Strength 0 returns the image object unchanged (the paper's pure retrieval);
 strength 1 puts each source exactly on its (re-sorted) theme colour. Pure
 numpy; the Blender layer (bridge/recommend.py) hands the adapted image
-objects to colorization.plan_object, and their palettes to the MRF's E_C.
+objects to colorization.plan_object, and their palettes to the MRF's E_D and E_C.
 """
 
 from __future__ import annotations
@@ -56,7 +56,9 @@ RECOLOURABLE = frozenset({"fabric", "leather", "paint", "plastic", "carpet", "wa
 # Weight of the chromatic distance beside the lightness distance when sources
 # take theme colours: lightness leads (light stays light), hue breaks ties.
 AB_WEIGHT = 0.5
-DEFAULT_STRENGTH = 0.75  # chosen by `make eval-theme`: the strongest measured strength more natural than Retexture by Theme
+DEFAULT_STRENGTH = 0.9  # chosen by `make eval-theme` (README, Theme strength): follows the theme more than Retexture by Theme and stays more natural
+# How much more E_C weighs at strength 1 than at 0 (linearly between): see theme_gamma.
+THEME_WEIGHT = 4.0
 # Spacing that keeps equal source lightnesses distinct points of the curve.
 _EPS = 1e-6
 
@@ -83,6 +85,21 @@ def check_strength(value) -> float:
     if not 0.0 <= value <= 1.0:
         raise ThemeAdaptError(f"the theme strength must be from 0 to 1, got {value!r}")
     return float(value)
+
+
+def theme_gamma(gamma: float, strength: float) -> float:
+    """The weight of E_C in a recommendation at `strength`: gamma (1 + (THEME_WEIGHT - 1) strength).
+
+    The MRF's E_D is measured on the adapted palettes (what will be written),
+    and adapting a state toward a saturated theme costs it far more E_D than
+    it gains E_C: over the test themes the spread of E_D across a node's
+    states grows two to eight times from strength 0 to 1, that of E_C hardly
+    changes. At the paper's gamma the sampler then prefers states with little
+    to adapt, and the room follows the theme less at strength 1 than without
+    E_D on the adapted palettes. The strength therefore also weighs the theme
+    term; at 0 it is the paper's gamma, so strength 0 stays pure retrieval.
+    """
+    return float(gamma) * (1.0 + (THEME_WEIGHT - 1.0) * float(strength))
 
 
 # ---------------------------------------------------------------- colour
@@ -284,7 +301,7 @@ def _transfer_of(lay: Layout, theme, strength: float, picked) -> Transfer:
 
 
 def adapt_palette(image_object, theme, strength: float, lay: Layout | None = None, picked=None) -> np.ndarray:
-    """The (5, 3) sRGB object palette the adapted image object will have (what E_C should see).
+    """The (5, 3) sRGB object palette the adapted image object will have (what E_D and E_C should see).
 
     picked: (P, 3) CIELAB, the theme colour each recolourable part goes to
     (assign_room's); None: the object's own one-to-one assignment (assign).
@@ -365,7 +382,7 @@ class Adapter:
     """Adapted palettes of many image objects under one theme, with their layouts remembered.
 
         adapter = Adapter()                           # one per database
-        pal = adapter.palettes(objects, theme, 0.8)   # (N, 5, 3) sRGB, for E_C
+        pal = adapter.palettes(objects, theme, 0.8)   # (N, 5, 3) sRGB, for E_D and E_C
 
     The objects are grouped by their number of recolourable parts, and each
     group is adapted in one batch of array operations (the same result as
@@ -441,7 +458,7 @@ class Adapter:
         return [adapt_image_object(o, theme, strength, lay, p) for o, lay, p in zip(image_objects, lays, picked)]
 
     def room_palettes(self, image_objects, weights, theme, strength: float) -> list:
-        """The (5, 3) sRGB palettes room() gives the image objects (what E_C of the room should see)."""
+        """The (5, 3) sRGB palettes room() gives the image objects (what E_D and E_C of the room should see)."""
         lays = [self.layout(o) for o in image_objects]
         picked = assign_room(image_objects, weights, theme, lays)
         theme_key = np.asarray(theme, dtype=np.float64).tobytes()

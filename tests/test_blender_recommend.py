@@ -92,7 +92,9 @@ def test_recommend_colorizes_every_node_and_stores_ranked_distinct_samples(bedro
     assert len({json.dumps(c, sort_keys=True) for c in choices}) == len(choices)  # distinct
     for e, e_d, e_s, e_c, choice in stored:
         assert set(choice) == names
-        assert e == pytest.approx(e_d + settings.scheme_beta * e_s + settings.scheme_gamma * e_c, rel=1e-4, abs=0.05)
+        gamma = theme_adapt.theme_gamma(settings.scheme_gamma, settings.theme_strength)
+        assert gamma > settings.scheme_gamma
+        assert e == pytest.approx(e_d + settings.scheme_beta * e_s + gamma * e_c, rel=1e-4, abs=0.05)
     for name in names:
         _check_written(bedroom[name], choices[0][name])
     # E_C is measured on the adapted palettes: the best room is nearer the theme than the retrieved one.

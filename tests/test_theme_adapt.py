@@ -200,10 +200,15 @@ def test_e_c_on_adapted_palettes_ranks_the_samples(db, model):
     palettes = [adapter.palettes(sorted(db.of_category(c), key=lambda o: o.id), theme, 1.0) for c in cats]
     paper = sm.build_problem(model, db, cats, theme)
     adapted = sm.build_problem(model, db, cats, theme, theme_palettes=palettes)
-    # E_D and E_S are the stored palettes'; E_C is that of the palettes that will be written.
+    # E_C and E_D are those of the palettes that will be written; the states that have nothing to
+    # adapt (all wood, say) keep the stored palettes' E_D.
     for i in range(len(cats)):
-        assert np.array_equal(adapted.data[i], paper.data[i])
-        expect = model.theme_distance(theme, srgb_to_lab(palettes[i])) / model.theme_scale
+        written = srgb_to_lab(palettes[i])
+        assert np.allclose(adapted.data[i], model.data_energy(cats[i], written))
+        unchanged = np.all(np.isclose(palettes[i], paper.palettes[i]), axis=(1, 2))
+        assert unchanged.any() and not unchanged.all()
+        assert np.allclose(adapted.data[i][unchanged], paper.data[i][unchanged])
+        expect = model.theme_distance(theme, written) / model.theme_scale
         assert np.allclose(adapted.theme[i], expect)
         assert adapted.theme[i].mean() < paper.theme[i].mean()
     best_paper = mrf.sample(paper.problem, seed=0).best
@@ -219,6 +224,14 @@ def test_e_c_on_adapted_palettes_ranks_the_samples(db, model):
         sm.build_problem(model, db, cats, theme, theme_palettes=palettes[:2])
     with pytest.raises(sm.SchemeModelError, match="theme palettes of node 0"):
         sm.build_problem(model, db, cats, theme, theme_palettes=[palettes[0][:3]] + palettes[1:])
+
+
+def test_the_theme_weighs_more_with_strength_and_is_the_papers_at_zero():
+    assert ta.theme_gamma(sm.GAMMA, 0.0) == sm.GAMMA
+    weights = [ta.theme_gamma(sm.GAMMA, s) for s in (0.0, 0.25, 0.5, 0.75, 1.0)]
+    assert weights == sorted(weights) and len(set(weights)) == len(weights)
+    assert ta.theme_gamma(sm.GAMMA, 1.0) == pytest.approx(sm.GAMMA * ta.THEME_WEIGHT)
+    assert ta.theme_gamma(0.0, 1.0) == 0.0  # gamma 0 (no theme) stays no theme at any strength
 
 
 def test_surface_targets_follow_lightness_and_strength():

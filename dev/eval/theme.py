@@ -27,8 +27,13 @@ white world of strength 1, the Standard view transform at exposure 0 (the
 scene's own lights over-expose: a rug written #A7A17C rendered #EBE3B3).
 The palette of the rendered furniture pixels (alpha > 0) is
 core.palette.extract_palette's. Renders are cached (.cache/theme_eval,
-keyed by the render settings and every furniture material as written), so
-a state met again, or a second run, is not rendered again. Figures per method, means over scenes x themes:
+keyed by the render settings, the code and swatches they are rendered with,
+and every furniture material, material index and UV as written), so a state
+met again, or a second run, is not rendered again. The report records digests
+of what decides the figures (`inputs`: the code, the segmentation classifiers,
+the scheme model, the database) and, in `reproducible`, whether this run's
+inputs, figures and renders equal those of the report it replaced.
+Figures per method, means over scenes x themes:
   own           equation 7 without 1/Z, CIELAB: sum_k min_j ||theme_k - render_j||
   other         the same render's mean distance to the other themes of the test set
   specificity   own / other (the ratio of the means; per render beside it)
@@ -264,14 +269,45 @@ def measure_written(furniture, lib, model) -> dict:
 # --- the render cache ----------------------------------------------------------------------------------
 
 CACHE_FILE = RENDERS / "cache.json"
+# What a render shows besides the written materials' names: the shader's nodes, the UV projection, the
+# recolouring formulas and the swatch images (named by the library's index). A cached render made under
+# other code or swatches is another state: without them in the key, a run after a change to any of these
+# read renders of the old code and its figures differed from those of a fresh run.
+RENDER_INPUTS = ("bridge/materials.py", "bridge/uv.py", "core/recolour.py", "core/materials.py",
+                 "database/textures/library.json")
+# What decides what is written (the code, the classifiers that say what a part is, the scheme model, the
+# database), recorded in the report: two reports of equal inputs have equal figures, and two reports whose
+# figures differ show which of these changed between them.
+DECISION_INPUTS = ("core", "bridge", "app", "database/segmentation", "database/scheme_model",
+                   "database/image_objects.json", "database/overrides")
+
+
+def files_digest(names) -> str:
+    """A digest of the files (a folder: every file in it, by name) under the repository root."""
+    h = hashlib.sha1()
+    for name in names:
+        path = paths.ROOT / name
+        found = (sorted(p for p in path.rglob("*") if p.is_file() and "__pycache__" not in p.parts
+                        and p.suffix != ".pyc") if path.is_dir() else [path])
+        for p in found:
+            h.update(str(p.relative_to(paths.ROOT)).encode() + b"\0")
+            h.update(p.read_bytes() if p.is_file() else b"missing")
+    return h.hexdigest()[:16]
+
+
+_render_inputs: list = []
 
 
 def state_key(scene: str, furniture) -> str:
-    """A digest of what the measuring render sees: the render settings, the scene, and every furniture
-    object's materials as written (names carry the swatch and its tint) and polygons' material indices."""
+    """A digest of what the measuring render sees: the render settings, the code and swatches it renders
+    with (RENDER_INPUTS), the scene, and every furniture object's materials as written (names carry the
+    swatch and its tint), polygons' material indices and UV coordinates."""
     import bpy
 
-    h = hashlib.sha1(json.dumps([scene, RENDER, SAMPLES, WORLD_STRENGTH, bpy.app.version_string]).encode())
+    if not _render_inputs:
+        _render_inputs.append(files_digest(RENDER_INPUTS))
+    h = hashlib.sha1(json.dumps([scene, RENDER, SAMPLES, WORLD_STRENGTH, bpy.app.version_string,
+                                 _render_inputs[0]]).encode())
     for obj in sorted(furniture, key=lambda o: o.name):
         h.update(obj.name.encode())
         for slot in obj.material_slots:
@@ -279,6 +315,10 @@ def state_key(scene: str, furniture) -> str:
         indices = np.empty(len(obj.data.polygons), dtype=np.int32)
         obj.data.polygons.foreach_get("material_index", indices)
         h.update(indices.tobytes())
+        for layer in obj.data.uv_layers:
+            uv = np.empty(len(layer.data) * 2, dtype=np.float32)
+            layer.data.foreach_get("uv", uv)
+            h.update(layer.name.encode() + uv.tobytes())
     return h.hexdigest()[:16]
 
 
@@ -410,6 +450,7 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
         "time_per_scene_s": times,
         "themes": [{"source": label, "kind": kind, "colors": [to_hex(c) for c in rgb]} for label, kind, rgb in themes],
         "scenes": list(scenes),
+        "inputs": {"render": files_digest(RENDER_INPUTS), "decisions": files_digest(DECISION_INPUTS)},
         "render": {"size": list(RENDER), "samples": SAMPLES, "engine": "CYCLES", "view_transform": "Standard",
                    "furniture_only": True},
         "checks": checks(summary, times),
@@ -418,9 +459,32 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
         "contact_sheet": str(sheet_path.relative_to(paths.ROOT)) if sheet_path.is_relative_to(paths.ROOT)
         else str(sheet_path),
     }
+    report["reproducible"] = compare_previous(report, report_path)
     write_sheet(sheet, scenes, themes, sheet_path)
     files.write_json(report_path, report)
     return report
+
+
+def compare_previous(report: dict, path: Path) -> dict | None:
+    """This run against the report it replaces: same inputs, same test set, and then the same figures?
+
+    None when there is no earlier report of the same themes and scenes. The
+    render cache does not hide a difference: a state met again is the same key
+    only if everything written is the same, so equal figures mean equal decisions.
+    """
+    try:
+        before = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if before.get("themes") != report["themes"] or before.get("scenes") != report["scenes"]:
+        return None
+    pairs = list(zip(before.get("renders", []), report["renders"]))
+    same = sum(a.get("palette") == b["palette"] and a.get("path") == b["path"] for a, b in pairs)
+    return {"inputs_equal": before.get("inputs") == report["inputs"],
+            "figures_equal": before.get("methods") == report["methods"]
+            and before.get("strengths") == report["strengths"],
+            "renders_equal": f"{same} of {len(report['renders'])}",
+            "previous_inputs": before.get("inputs")}
 
 
 def checks(summary: dict, times: dict) -> dict:
@@ -508,6 +572,10 @@ def main(argv=None) -> int:
             print(f"  {name:20s} own {figures['own']:7.1f}  specificity {figures['specificity']:.3f}  "
                   f"plausibility {figures['plausibility']}")
     print(f"time per scene (s): {report['time_per_scene_s']}; {report['seconds']} s in all")
+    if report["reproducible"]:
+        r = report["reproducible"]
+        print(f"against the report it replaced: inputs equal {r['inputs_equal']}, figures equal {r['figures_equal']}, "
+              f"renders equal {r['renders_equal']}")
     return 0
 
 
