@@ -163,3 +163,15 @@ test-lts:
 .PHONY: eval-psb
 eval-psb: setup
 	$(DEV).eval.psb
+
+# Trains the shipped per-face classifiers for single-piece meshes (database/face_labels) on the
+# training models, every face labelled with its component's role.
+.PHONY: face-labels
+face-labels: models
+	$(DEV).train.face_labels --out database/face_labels
+
+# Held-out models made single-piece, labelled face by face, against one label; the dominant-share
+# threshold; the graph cut's time; the library's real single-piece models: reports/single_piece.json.
+.PHONY: eval-single-piece
+eval-single-piece: models
+	$(DEV).eval.single_piece

@@ -5,10 +5,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core import segmentation
+from ..core import roles, segmentation, single_piece
+from ..core.face_labels import FaceLabelError
 from .cache import load_cached
 
 BUNDLED = Path(__file__).resolve().parents[1] / "database" / "segmentation"
+BUNDLED_FACES = Path(__file__).resolve().parents[1] / "database" / "face_labels"
 
 
 def feature_folder() -> Path:
@@ -36,6 +38,18 @@ def get_classifiers(root: Path = BUNDLED) -> segmentation.ClassifierSet:
     return load_cached(root / segmentation.INDEX, segmentation.ClassifierSet.load)
 
 
+def get_face_classifiers(root: Path = BUNDLED_FACES) -> single_piece.FaceClassifierSet | None:
+    """The per-face classifiers for single-piece meshes; None (components only) when missing or stale."""
+    try:
+        return load_cached(root / single_piece.INDEX, load_face_classifiers)
+    except FaceLabelError:
+        return None
+
+
+def load_face_classifiers(folder: Path) -> single_piece.FaceClassifierSet:
+    return single_piece.FaceClassifierSet.load(folder, segmentation.feature_digest(), lambda c: roles.category(c).roles)
+
+
 def triangles_of(obj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(vertices scaled as the object shows them, triangles, polygon of each triangle).
 
@@ -56,11 +70,15 @@ def triangles_of(obj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[segmentation.Segmentation, np.ndarray]:
-    """(segmentation, component of each polygon) of a mesh object."""
+    """(segmentation, component of each polygon) of a mesh object.
+
+    A one-piece mesh (or one whose largest component holds most of the area) has that piece split by
+    per-face labels (core/single_piece.py): its "components" are then those pieces, not connected parts.
+    """
     vertices, triangles, polygon = triangles_of(obj)
     result = segmentation.segment(vertices, triangles, category,
                                   classifiers if classifiers is not None else get_classifiers(),
-                                  parts=parts, cache=feature_cache())
+                                  parts=parts, cache=feature_cache(), face_classifiers=get_face_classifiers())
     polygon_component = np.zeros(len(obj.data.polygons), dtype=np.int64)
     polygon_component[polygon] = result.tri_component
     return result, polygon_component

@@ -7,7 +7,9 @@ Prints every face's label on its own line of stdout, in the OBJ's face
 order (a part role; with --image-object the image part, its roles joined by
 "+"), and a summary on stderr: the unit and up axis assumed (guessed from
 the category's usual size unless given) and the connected components with
-their labels and confidence. --json prints all of it as one JSON object.
+their labels and confidence (a mesh that is one piece, or whose largest
+component holds most of the area, has that piece split by per-face labels:
+its pieces are listed as components). --json prints all of it as one JSON object.
 Exit status 2 with one "error:" line for a file or a request that cannot be served.
 """
 
@@ -32,7 +34,8 @@ def parser():
     p.add_argument("--unit", choices=("cm", "m", "mm", "inch"), help="the file's unit (default: guessed)")
     p.add_argument("--up", choices=("y", "z"), help="the file's up axis (default: guessed)")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--database", type=Path, default=BUNDLED, help="its segmentation/ has the classifiers")
+    p.add_argument("--database", type=Path, default=BUNDLED,
+                   help="its segmentation/ has the classifiers, its face_labels/ those for single-piece meshes")
     return p
 
 
@@ -46,7 +49,9 @@ def z_up_metres(vertices: np.ndarray, guess) -> np.ndarray:
 
 def run(args) -> dict:
     from ..core import obj as objreader
+    from ..core import roles, single_piece
     from ..core import segmentation as seg
+    from ..core.face_labels import FaceLabelError
     from ..core import units
     from ..core.database import Database
     from ..core.errors import ColorizerError
@@ -77,7 +82,14 @@ def run(args) -> dict:
     except seg.SegmentationError as exc:
         print(f"warning: {exc}; every component takes the category's first role", file=sys.stderr)
         classifiers = None
-    result = seg.segment(z_up_metres(mesh.vertices, guess), mesh.triangles, args.category, classifiers, parts=parts)
+    try:
+        faces = single_piece.FaceClassifierSet.load(args.database / "face_labels", seg.feature_digest(),
+                                                    lambda c: roles.category(c).roles)
+    except FaceLabelError as exc:
+        print(f"warning: {exc}; a single-piece mesh gets one part", file=sys.stderr)
+        faces = None
+    result = seg.segment(z_up_metres(mesh.vertices, guess), mesh.triangles, args.category, classifiers, parts=parts,
+                         face_classifiers=faces)
     component_labels = result.component_labels()
     face_labels = [None] * mesh.n_faces
     for triangle in range(len(mesh.triangles) - 1, -1, -1):  # the first triangle of a face wins

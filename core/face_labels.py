@@ -30,6 +30,10 @@ boundaries at the creases face by face.
 Orientation. ORIENTATION_FEATURES (the normal's z and the height) assume an
 upright, Z-up mesh; a classifier trained on meshes of arbitrary orientation
 leaves them out (FaceClassifier.columns names the columns it uses).
+POSITION_FEATURES go further, for upright furniture facing -Y as the product
+gets it: where the face sits across (0 on the middle plane, 1 at a side) and
+front to back (0 front, 1 back) in the object's box, what tells an arm from a
+seat and a back from a front rail, which no local shape feature sees.
 """
 
 from __future__ import annotations
@@ -48,6 +52,8 @@ from .jointboost import JointBoost
 
 FEATURE_BUDGET = 4000
 ORIENTATION_FEATURES = ("normal_z_abs", "normal_z", "height")
+POSITION_FEATURES = ("side", "depth")
+FACE_FEATURE_NAMES = mesh_features.LOCAL_FEATURE_NAMES + POSITION_FEATURES
 DEFAULT_SMOOTHNESS = 4.0  # lambda: the PSB sweep is flat from 4 to 16 on chairs and tables (reports/psb.json)
 ANGLE_FLOOR = 1e-3       # theta / pi below this counts as flat: the largest pairwise cost, -log(1e-3) ~ 6.9
 PROBABILITY_FLOOR = 1e-4  # the largest unary cost, -log(1e-4) ~ 9.2
@@ -332,32 +338,37 @@ class FaceClassifier:
 
     labels: tuple
     boost: JointBoost
-    columns: tuple = mesh_features.LOCAL_FEATURE_NAMES
+    columns: tuple = mesh_features.LOCAL_FEATURE_NAMES  # of FACE_FEATURE_NAMES
     smoothness: float = DEFAULT_SMOOTHNESS
     _index: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        unknown = [c for c in self.columns if c not in mesh_features.LOCAL_FEATURE_NAMES]
+        unknown = [c for c in self.columns if c not in FACE_FEATURE_NAMES]
         if unknown:
             raise FaceLabelError(f"the face classifier uses features this version does not compute: {unknown[:3]}")
         if self.boost.n_features != len(self.columns) or self.boost.n_classes != len(self.labels):
             raise FaceLabelError("the face classifier's arrays do not match its columns and labels")
         if not np.isfinite(self.smoothness) or self.smoothness < 0:
             raise FaceLabelError("the face classifier's smoothness must be a non-negative number")
-        index = np.array([mesh_features.LOCAL_FEATURE_NAMES.index(c) for c in self.columns], dtype=np.intp)
+        index = np.array([FACE_FEATURE_NAMES.index(c) for c in self.columns], dtype=np.intp)
         object.__setattr__(self, "_index", index)
+
+    @property
+    def uses_position(self) -> bool:
+        return any(c in POSITION_FEATURES for c in self.columns)
 
     @classmethod
     def fit(cls, local, y, labels, sample_weight=None, columns=mesh_features.LOCAL_FEATURE_NAMES,
             smoothness=DEFAULT_SMOOTHNESS, rounds=150, bins=32) -> "FaceClassifier":
-        """Trains on rows of local features (all LOCAL_FEATURE_NAMES columns) and label indices y."""
-        index = [mesh_features.LOCAL_FEATURE_NAMES.index(c) for c in columns]
+        """Trains on rows of local features (all LOCAL_FEATURE_NAMES columns, then the POSITION_FEATURES when
+        `columns` use them: `with_position`) and label indices y."""
+        index = [FACE_FEATURE_NAMES.index(c) for c in columns]
         boost = JointBoost.fit(np.asarray(local)[:, index], y, len(labels), sample_weight=sample_weight,
                                rounds=rounds, bins=bins)
         return cls(tuple(labels), boost, tuple(columns), float(smoothness))
 
     def predict_proba(self, local) -> np.ndarray:
-        """(S, K) label probabilities of rows of local features (all LOCAL_FEATURE_NAMES columns)."""
+        """(S, K) label probabilities of rows as `fit` takes them."""
         return self.boost.predict_proba(np.asarray(local)[:, self._index])
 
     def to_arrays(self) -> dict:
@@ -402,6 +413,28 @@ class FaceLabelling:
 
     def face_names(self) -> list[str]:
         return [self.names[i] for i in self.labels]
+
+
+def position_features(vertices, triangles, faces) -> np.ndarray:
+    """(S, len(POSITION_FEATURES)) of faces: |x| from the middle plane over the half width, y from front to back.
+
+    In the box of the whole mesh's used vertices; 0.5 on an axis the mesh has no extent along.
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    triangles = np.asarray(triangles, dtype=np.int64)
+    used = vertices[np.unique(triangles)]
+    lo, hi = used.min(axis=0), used.max(axis=0)
+    centroids = vertices[triangles[np.asarray(faces, dtype=np.int64)]].mean(axis=1)
+    extent = hi - lo
+    half = 0.5 * extent[0]
+    side = np.abs(centroids[:, 0] - 0.5 * (lo[0] + hi[0])) / half if half > 0 else np.full(len(centroids), 0.5)
+    depth = (centroids[:, 1] - lo[1]) / extent[1] if extent[1] > 0 else np.full(len(centroids), 0.5)
+    return np.clip(np.column_stack([side, depth]), 0.0, 1.0)
+
+
+def with_position(vertices, triangles, faces, local) -> np.ndarray:
+    """Rows of FACE_FEATURE_NAMES: the local features, then the position features of the same faces."""
+    return np.hstack([np.asarray(local, dtype=np.float64), position_features(vertices, triangles, faces)])
 
 
 def face_features(vertices, triangles, budget=FEATURE_BUDGET, seed=0):
@@ -461,7 +494,8 @@ def label_faces(vertices, triangles, classifier: FaceClassifier, *, smoothness=N
     faces, local, X, triangles = face_features(vertices, triangles, budget, seed)
     t1 = time.perf_counter()
     graph = face_graph(X, triangles)
-    proba = propagate(X, triangles, graph, faces, classifier.predict_proba(local))
+    rows = with_position(X, triangles, faces, local) if classifier.uses_position else local
+    proba = propagate(X, triangles, graph, faces, classifier.predict_proba(rows))
     t2 = time.perf_counter()
     lam = classifier.smoothness if smoothness is None else float(smoothness)
     labels, energies = smooth(X, triangles, proba, lam, graph)

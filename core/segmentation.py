@@ -28,8 +28,9 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from . import components, mesh_features, roles
+from . import components, mesh_features, roles, single_piece
 from .errors import ColorizerError
+from .face_labels import FaceLabelError
 from .jointboost import JointBoost
 from .jsonfile import read_versioned
 
@@ -319,6 +320,11 @@ def smooth_over_groups(scores: np.ndarray, component_group, area, weight: float)
 
 def part_scores(role_scores: np.ndarray, category_roles: tuple, parts) -> np.ndarray:
     """(C, parts): each image part scores the sum of its roles' scores."""
+    return role_scores @ part_membership(category_roles, parts)
+
+
+def part_membership(category_roles: tuple, parts) -> np.ndarray:
+    """(roles, parts) 0/1: which roles each image part groups."""
     membership = np.zeros((len(category_roles), len(parts)))
     for j, part_roles in enumerate(parts):
         for role in part_roles:
@@ -327,7 +333,7 @@ def part_scores(role_scores: np.ndarray, category_roles: tuple, parts) -> np.nda
     if not membership.any(axis=0).all():
         missing = [j for j in range(len(parts)) if not membership[:, j].any()]
         raise SegmentationError(f"image part(s) {missing} name no role of this category")
-    return role_scores @ membership
+    return membership
 
 
 def save_classifiers(folder: str | Path, trained: dict, categories: dict, meta: dict) -> Path:
@@ -425,7 +431,7 @@ def z_up(vertices, up: str = "z") -> np.ndarray:
 
 def segment(vertices, triangles, category: str, classifiers: ClassifierSet | None, *, parts=None,
             tri_component=None, component_group=None, up: str = "z", cache: FeatureCache | None = None,
-            seed: int = 0) -> Segmentation:
+            seed: int = 0, face_classifiers: single_piece.FaceClassifierSet | None = None) -> Segmentation:
     """Segments a mesh into its category's roles, and into an image object's `parts` when given.
 
     Any unit: the features are relative to the object's size. `up` is the
@@ -436,6 +442,11 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
 
     A category without a trained classifier is not an error: every component
     takes the category's first (bulk) role, and the note says so.
+
+    With `face_classifiers`, a mesh that is one piece, or whose largest
+    component holds single_piece.DOMINANT_SHARE of the area, has that
+    component's faces labelled one by one and split into one component per
+    label (core/single_piece.py); the note says so.
     """
     try:
         category_roles = roles.category(category).roles
@@ -459,15 +470,46 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
             raise SegmentationError("the material/group list must have one entry per component")
         scores = classifier.role_scores(features, component_group=component_group)
         note = f"classifier {classifier.name}" + ("" if classifier.name == category else f" (for {category})")
-    component_role = scores.argmax(axis=1)
-    chosen, component_part = scores, None
     if parts is not None:
         parts = tuple(tuple(p) for p in parts)
         if not parts:
             raise SegmentationError("the image object has no parts")
+    split = None
+    face_classifier = face_classifiers.for_category(category) if face_classifiers and classifier else None
+    big = single_piece.dominant(component_area) if face_classifier is not None else None
+    if big is not None:
+        membership = None if parts is None else part_membership(category_roles, parts)
+        try:
+            split = single_piece.split_component(vertices, triangles, tri_component, big, features.sample.faces,
+                                                 features.local, face_classifier, membership)
+        except FaceLabelError as exc:
+            note += f"; its largest component could not be labelled face by face ({exc})"
+    if split is not None:
+        share = component_area[big] / component_area.sum()
+        tri_component = split.tri_component
+        component_area = component_areas(vertices, triangles, tri_component, int(tri_component.max()) + 1)
+        grown = np.zeros((len(component_area), scores.shape[1]))
+        grown[: len(scores)] = scores
+        grown[split.new_components] = split.role_scores
+        scores = grown
+        note += (f"; component {big} ({share:.0%} of the area) labelled face by face into "
+                 f"{len(split.new_components)} part{'s' if len(split.new_components) != 1 else ''}")
+    component_role = scores.argmax(axis=1)
+    chosen, component_part = scores, None
+    if parts is not None:
         chosen = part_scores(scores, category_roles, parts)
         component_part = chosen.argmax(axis=1)
     total = chosen.sum(axis=1)
     confidence = np.divide(chosen.max(axis=1), total, out=np.zeros(len(total)), where=total > 0)
+    if split is not None:
+        # The cut's label wins over the pieces' mean probabilities: smoothing may have outvoted them.
+        new = split.new_components
+        confidence[new] = split.confidence
+        if parts is None:
+            component_role[new] = split.label
+        else:
+            component_part[new] = split.label
+            mask = membership[:, split.label].T > 0  # (pieces, roles): the roles of each piece's part
+            component_role[new] = np.where(mask, split.role_scores, -np.inf).argmax(axis=1)
     return Segmentation(category_roles, tri_component, component_area, scores, component_role, parts,
                         component_part, confidence, note)

@@ -11,7 +11,8 @@ meshes of four folds and labels every face of the fifth, exactly as
 faces drawn by area, propagated along the mesh, then the graph cut).
 
 Scores are per-face accuracy by area (the share of a mesh's surface whose
-label is right, Kalogerakis' recognition rate), averaged over the meshes,
+label is right, Kalogerakis' recognition rate), averaged over the meshes
+(the graph cut's is also `chair.accuracy` and `table.accuracy` in the report),
 for: the one-label baseline (every face the label covering most area on the
 training meshes), the unary labels alone, and the graph cut. The smoothness
 lambda of each outer fold is chosen on its training meshes only (an inner
@@ -342,6 +343,11 @@ def main(argv=None) -> int:
         log(f"{category}: one label {acc['one_label']:.3f}, unary {acc['unary']:.3f}, graph cut {acc['graph_cut']:.3f} "
             f"(lambda that scored best: {acc['graph_cut_max_rule']:.3f}) "
             f"(unary from every face's features {acc['unary_all_faces']:.3f})")
+    for category, block in report["categories"].items():
+        # the figures reports/segmentation.json quotes as psb.{chair,table}.accuracy: the graph cut, by area
+        acc = block["accuracy_by_area"]
+        report[category.lower()] = {"accuracy": acc["graph_cut"], "unary": acc["unary"], "one_label": acc["one_label"],
+                                    "meshes": block["meshes"], "folds": args.folds}
     report["bench"] = bench(load_category(args.categories[0])[1])
     b = report["bench"]
     log(f"bench: graph cut on {b['mesh']} ({b['faces']} faces, {b['edges']} edges, {b['labels']} labels): "

@@ -1,0 +1,207 @@
+"""Train the per-face classifiers for single-piece meshes (core/single_piece.py) on the library's training models.
+
+    .venv/bin/python -m dev.train.face_labels [--models .cache/fcol-database/models]
+        [--out database/face_labels] [--rounds 100] [--faces 600] [--no-tune]
+
+Every training model is read as one piece (its component structure ignored),
+its faces sampled and described as segmentation does for a single-piece mesh
+(segmentation.extract_features, 2,000 faces), and every face labelled with
+its component's role. Per category (or family of categories, as
+dev/train/segmentation.py plans them) a per-face JointBoost over all local
+features: the product's meshes are Z up, so the orientation columns stay.
+The smoothness lambda of the graph cut is chosen by 3-fold cross-validation
+over the training models (the one-standard-error rule of dev/eval/psb.py,
+pooled over every category). Test models and the outside sources are never
+seen here.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dev import paths
+from dev.args import Parser
+from dev.train import segmentation as seg_training
+from furniture_colorizer.core import face_labels as fl
+from furniture_colorizer.core import mesh_features as mf
+from furniture_colorizer.core import roles, single_piece
+from furniture_colorizer.core import segmentation as seg
+
+FEATURE_CACHE = paths.CACHE / "face_labels" / "features"
+ROUNDS = 100
+FACES_PER_MODEL = 600
+LAMBDAS = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+FOLDS = 3
+
+
+@dataclass
+class Piece:
+    """A labelled model read as one connected piece."""
+
+    id: str
+    category: str
+    split: str
+    vertices: np.ndarray       # float64, as the library stores them (metres, Z up)
+    triangles: np.ndarray      # int64
+    truth: np.ndarray          # (F,) role index of each face (its component's)
+    tri_component: np.ndarray  # (F,) the model's real components
+    component_role: np.ndarray
+    features: seg.MeshFeatures  # of the mesh as one piece
+
+    @property
+    def areas(self) -> np.ndarray:
+        return mf._triangle_areas(self.vertices, self.triangles)
+
+
+def load_pieces(folder: Path, log=print, cache_folder: Path = FEATURE_CACHE) -> list[Piece]:
+    index_path = folder / "index.json"
+    if not index_path.is_file():
+        raise SystemExit(f"no model library at {folder}: run `make models` first")
+    index = json.loads(index_path.read_text(encoding="utf-8"))
+    cache = seg.FeatureCache(cache_folder, capacity=1)
+    out, t0 = [], time.perf_counter()
+    for k, record in enumerate(sorted(index["models"], key=lambda r: r["id"]), 1):
+        with np.load(folder / f"{record['id']}.npz", allow_pickle=False) as a:
+            vertices, triangles = seg.clean_mesh(a["vertices"], a["triangles"])
+            tri_component = a["tri_component"].astype(np.int64)
+            component_role = a["component_role"].astype(np.int64)
+        features = cache.get(vertices, triangles, np.zeros(len(triangles), np.int64), checked=True)
+        out.append(Piece(record["id"], record["category"], record.get("split", "outside"), vertices, triangles,
+                         component_role[tri_component], tri_component, component_role, features))
+        if k % 50 == 0:
+            log(f"  one-piece features {k}/{len(index['models'])} ({time.perf_counter() - t0:.0f} s)")
+    return out
+
+
+def inputs(piece: Piece, position: bool) -> np.ndarray:
+    """The classifier's input rows at the piece's sampled faces."""
+    f = piece.features
+    return fl.with_position(piece.vertices, piece.triangles, f.sample.faces, f.local) if position else f.local
+
+
+def training_rows(pieces: list[Piece], faces: int, position: bool = True, seed: int = 0):
+    """(rows, y, w): up to `faces` sampled faces per model, each model weighing 1 in total."""
+    rng = np.random.default_rng(seed)
+    X, y, w = [], [], []
+    for p in pieces:
+        f = p.features
+        x = inputs(p, position)
+        rows = np.arange(len(f.sample.faces))
+        if len(rows) > faces:
+            rows = np.sort(rng.choice(rows, faces, replace=False))
+        weights = f.sample.weights[rows]
+        X.append(x[rows])
+        y.append(p.truth[f.sample.faces[rows]])
+        w.append(weights / weights.sum())
+    return np.concatenate(X), np.concatenate(y), np.concatenate(w)
+
+
+def fit(category_roles: tuple, pieces: list[Piece], rounds: int, faces: int, smoothness: float,
+        position: bool = True) -> fl.FaceClassifier:
+    X, y, w = training_rows(pieces, faces, position)
+    columns = fl.FACE_FEATURE_NAMES if position else mf.LOCAL_FEATURE_NAMES
+    return fl.FaceClassifier.fit(X, y, category_roles, sample_weight=w, columns=columns, smoothness=smoothness,
+                                 rounds=rounds)
+
+
+def probabilities(piece: Piece, classifier: fl.FaceClassifier):
+    """(normalised vertices, face graph, per-face probabilities) as single_piece computes them."""
+    X = fl.normalised(piece.vertices, piece.triangles)
+    graph = fl.face_graph(X, piece.triangles)
+    f = piece.features
+    x = inputs(piece, classifier.uses_position)
+    return X, graph, fl.propagate(X, piece.triangles, graph, f.sample.faces, classifier.predict_proba(x))
+
+
+def accuracy(piece: Piece, labels) -> float:
+    areas = piece.areas
+    return float(areas[np.asarray(labels) == piece.truth].sum() / areas.sum())
+
+
+def choose_lambda(scores: np.ndarray, lambdas=LAMBDAS) -> tuple[float, float]:
+    """(lambda, best lambda) from (models, lambdas) accuracies: the smallest within one standard error of the best."""
+    mean = scores.mean(axis=0)
+    best = int(np.argmax(mean))
+    n = scores.shape[0]
+    diff = scores[:, [best]] - scores
+    se = diff.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.zeros(len(mean))
+    within = np.flatnonzero(mean >= mean[best] - se)
+    return float(lambdas[int(within.min())]), float(lambdas[best])
+
+
+def out_of_fold(category_roles, pieces: list[Piece], rounds: int, faces: int, lambdas=LAMBDAS) -> np.ndarray:
+    """(models, lambdas) accuracy of each model's graph cut by a classifier that never saw it."""
+    order = sorted(range(len(pieces)), key=lambda i: pieces[i].id)
+    folds = [order[k::FOLDS] for k in range(FOLDS)]
+    scores = np.full((len(pieces), len(lambdas)), np.nan)
+    for held in folds:
+        rest = [pieces[i] for i in order if i not in held]
+        if not rest or not held:
+            continue
+        clf = fit(category_roles, rest, rounds, faces, 0.0)
+        for i in held:
+            X, graph, proba = probabilities(pieces[i], clf)
+            for j, lam in enumerate(lambdas):
+                labels = single_piece.cut(X, pieces[i].triangles, proba, lam, graph)
+                scores[i, j] = accuracy(pieces[i], labels)
+    return scores
+
+
+def train_all(pieces: list[Piece], rounds: int, faces: int, tune: bool, log=print):
+    """(FaceClassifierSet, meta) from the training split only."""
+    train = [p for p in pieces if p.split == "train"]
+    groups, assignment = seg_training.plan(train)
+    by_group = {name: (roles.category(cats[0]).roles, [p for p in train if p.category in cats])
+                for name, cats in groups.items()}
+    lam, curve, best = fl.DEFAULT_SMOOTHNESS, {}, None
+    if tune:
+        rows = []
+        for name, (category_roles, members) in by_group.items():
+            if len(members) >= FOLDS:
+                s = out_of_fold(category_roles, members, rounds, faces)
+                rows.append(s[~np.isnan(s).any(axis=1)])
+                log(f"  lambda folds: {name} ({len(members)} models) {np.round(rows[-1].mean(axis=0), 3).tolist()}")
+        scores = np.concatenate(rows)
+        lam, best = choose_lambda(scores)
+        curve = {str(l): round(float(v), 4) for l, v in zip(LAMBDAS, scores.mean(axis=0))}
+        log(f"  lambda {lam} (best {best}); out-of-fold accuracy by lambda {curve}")
+    classifiers = {}
+    for name, (category_roles, members) in by_group.items():
+        t0 = time.perf_counter()
+        classifiers[name] = fit(category_roles, members, rounds, faces, lam)
+        log(f"  trained {name} on {len(members)} models in {time.perf_counter() - t0:.1f} s")
+    categories = {c: name for c, (name, _) in assignment.items()}
+    meta = {"smoothness": lam, "smoothness_best": best, "out_of_fold_accuracy_by_smoothness": curve,
+            "rounds": rounds, "faces_per_model": faces, "train_models": len(train),
+            "notes": {c: note for c, (_, note) in sorted(assignment.items())},
+            "trained_by": "dev.train.face_labels"}
+    return single_piece.FaceClassifierSet(classifiers, categories, meta), meta
+
+
+def main(argv=None) -> int:
+    parser = Parser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--models", type=Path, default=paths.MODELS)
+    parser.add_argument("--out", type=Path, default=paths.DATABASE / "face_labels")
+    parser.add_argument("--rounds", type=int, default=ROUNDS)
+    parser.add_argument("--faces", type=int, default=FACES_PER_MODEL, help="training faces per model")
+    parser.add_argument("--no-tune", action="store_true", help=f"keep lambda = {fl.DEFAULT_SMOOTHNESS}")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    pieces = load_pieces(args.models)
+    with seg_training.single_threaded():
+        face_set, meta = train_all(pieces, args.rounds, args.faces, not args.no_tune)
+    path = face_set.save(args.out, seg.feature_digest(), meta)
+    size = sum(p.stat().st_size for p in args.out.iterdir())
+    print(f"wrote {path} ({len(face_set.classifiers)} classifiers for {len(face_set.categories)} categories, "
+          f"{size / 1e6:.2f} MB) in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
