@@ -769,7 +769,8 @@ def evaluate(args, log=print) -> dict:
                         "(mean_symmetric_distance); mean over parts, then over photos; lower is better"),
             "low_confidence_cases": sum(1 for c in photo_cases if c["low_confidence"]),
             "median_iou": round(float(np.median([c["iou"] for c in photo_cases])), 4) if photo_cases else None,
-            "contact_sheet": str(sheet_path.relative_to(paths.ROOT)) if sheet_path else None,
+            "contact_sheet": (str(sheet_path.resolve().relative_to(paths.ROOT)) if sheet_path.resolve().is_relative_to(
+                paths.ROOT) else str(sheet_path)) if sheet_path else None,
             "tried": tried,
             "found": found,
             "not_found": reasons,
