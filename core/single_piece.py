@@ -33,9 +33,11 @@ import numpy as np
 from . import face_labels as fl
 from .jsonfile import read_versioned
 
-# Share of the area one component must hold to be labelled face by face. Measured on the held-out models
-# (dev/eval/single_piece.py, reports/single_piece.json "threshold"): real components that big are almost always
-# one role, so the face path only pays when the piece is a merge of several parts.
+# Share of the area one component must hold to be labelled face by face, measured on the 158 held-out models
+# (dev/eval/single_piece.py, reports/single_piece.json "threshold"). With their real components, a largest
+# component of 0.8-0.9 of the area is nearly always one role (the vote 0.97, face by face 0.75), and at 0.95 or
+# more face by face wins (0.99 against 0.90): 0.9 and 0.95 tie best (0.823, never: 0.817). As merged exports
+# (all but the pieces holding under a tenth of the area welded), 0.9 gets 0.703 and 0.95 only 0.644.
 DOMINANT_SHARE = 0.9
 # A role no face gives this probability is left out of the cut: every label costs one max-flow per cycle.
 MIN_LABEL_PROBABILITY = 0.2
