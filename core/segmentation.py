@@ -446,7 +446,9 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
     With `face_classifiers`, a mesh that is one piece, or whose largest
     component holds single_piece.DOMINANT_SHARE of the area, has that
     component's faces labelled one by one and split into one component per
-    label (core/single_piece.py); the note says so.
+    label (core/single_piece.py); the note says so. Those pieces' role_scores
+    are their faces' mean per-face probabilities, and their role (or part)
+    is the graph cut's.
     """
     try:
         category_roles = roles.category(category).roles
