@@ -56,7 +56,7 @@ RECOLOURABLE = frozenset({"fabric", "leather", "paint", "plastic", "carpet", "wa
 # Weight of the chromatic distance beside the lightness distance when sources
 # take theme colours: lightness leads (light stays light), hue breaks ties.
 AB_WEIGHT = 0.5
-DEFAULT_STRENGTH = 0.95  # chosen by `make eval-theme` (README, Theme strength): the strongest measured strength more natural than Retexture by Theme
+DEFAULT_STRENGTH = 1.0  # chosen by `make eval-theme` (README, Theme strength): the strongest measured strength more natural than Retexture by Theme
 # How much more E_C weighs at strength 1 than at 0 (linearly between): see theme_gamma.
 THEME_WEIGHT = 4.0
 # Spacing that keeps equal source lightnesses distinct points of the curve.

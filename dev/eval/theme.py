@@ -1,7 +1,7 @@
 """Rooms that follow the user's theme, measured on rendered pixels: `make eval-theme`.
 
     .venv/bin/python -m dev.eval.theme [--themes 20] [--scenes living_room,...] [--strengths 0.5,0.75]
-        [--strength-every 2]
+        [--strength-every 2] [--pick 0,4,8] [--theme-weight 4]
         [--report reports/theme.json] [--sheet reports/theme_sheet.png]
 
 Test set: the five sample scenes (samples/scenes/*/scene.json, built with
@@ -443,6 +443,7 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
         "command": COMMAND,
         "targets": TARGETS,
         "default_strength": DEFAULT_STRENGTH,
+        "theme_weight": theme_weight(),
         "methods": summary,
         "natural_ok": summary["adapted"]["natural_ok"],
         "strengths": {"themes": [t for t in range(len(themes)) if t % strength_every == 0],
@@ -485,6 +486,12 @@ def compare_previous(report: dict, path: Path) -> dict | None:
             and before.get("strengths") == report["strengths"],
             "renders_equal": f"{same} of {len(report['renders'])}",
             "previous_inputs": before.get("inputs")}
+
+
+def theme_weight() -> float:
+    from furniture_colorizer.core import theme_adapt
+
+    return theme_adapt.THEME_WEIGHT
 
 
 def checks(summary: dict, times: dict) -> dict:
@@ -553,10 +560,22 @@ def main(argv=None) -> int:
     parser.add_argument("--strengths", default="", help="other theme strengths to measure, comma separated")
     parser.add_argument("--strength-every", type=int, default=2,
                         help="the other strengths on every N-th test theme (fewer renders)")
+    parser.add_argument("--pick", default="", help="only these test themes, by index (comma separated), "
+                        "for quick comparisons; the report's themes say which")
+    parser.add_argument("--theme-weight", type=float, default=None,
+                        help="core.theme_adapt.THEME_WEIGHT for this run (how much more E_C weighs at strength 1)")
     parser.add_argument("--report", type=Path, default=REPORT)
     parser.add_argument("--sheet", type=Path, default=SHEET)
     args = parser.parse_args(argv)
     themes = pick_themes()[:args.themes]
+    if args.pick:
+        themes = [themes[int(i)] for i in args.pick.split(",") if i]
+    if args.theme_weight is not None:
+        from furniture_colorizer.core import theme_adapt
+
+        if not args.theme_weight >= 1:
+            parser.error("--theme-weight must be at least 1")
+        theme_adapt.THEME_WEIGHT = args.theme_weight
     scenes = [s for s in args.scenes.split(",") if s]
     strengths = [float(s) for s in args.strengths.split(",") if s]
     report = run(themes, scenes, strengths, args.report.resolve(), args.sheet.resolve(), args.strength_every)
