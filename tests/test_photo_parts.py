@@ -325,3 +325,23 @@ def test_an_unreadable_photo_is_skipped_and_counted_not_a_crashed_build(tmp_path
     objects = json.loads((out / "image_objects.json").read_text())["objects"]
     assert [o["category"] for o in objects] == ["bed"] and objects[0]["scene"] is None  # alone in its room
     assert json.loads((out / "scene_records.json").read_text())["scenes"] == []
+
+
+def test_a_refined_mask_finds_the_parts_again_inside_it_in_the_same_crop():
+    rng = np.random.default_rng(0)
+    image, mask = _object_on_noise((0.8, 0.15, 0.1), (0.15, 0.25, 0.7), 27, rng)
+    # the first mask also took in a green rug beside the object: three parts
+    image[20:110, 80:95] = (0.1, 0.6, 0.2)
+    wide = mask.copy()
+    wide[20:110, 80:95] = True
+    first = pp.segment_object(image, mask=wide, box=(0, 0, 100, 120), seed=0)
+    assert first.labels.max() + 1 == 3
+    refined_mask = np.zeros_like(first.mask)
+    x0, y0 = first.source_box[:2]
+    refined_mask[20 - y0:110 - y0, 20 - x0:80 - x0] = True
+    refined = pp.with_mask(first, refined_mask, seed=0)
+    assert refined.image is first.image and refined.source_box == first.source_box
+    assert refined.labels.max() + 1 == 2 and (refined.labels[~refined_mask] == -1).all()
+    assert refined.method.endswith("refined")
+    with pytest.raises(pp.PhotoObjectError):
+        pp.with_mask(first, refined_mask[1:], seed=0)
