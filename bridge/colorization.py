@@ -163,7 +163,7 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
         resolved = replace(image_object, parts=tuple(replace(p, roles=tuple(match.parts[k]))
                                                      for k, p in enumerate(image_object.parts)))
         match_confidence = float(match.confidence)
-    if resolved.source == "photo":
+    if resolved.id.startswith(USER_PHOTO):
         plans = photo_plans(resolved, library, randomize=randomize, seed=seed, space=space)
     else:
         plans = part_swatches.plan_parts(resolved, library, randomize=randomize, seed=seed, space=space)
@@ -177,17 +177,19 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
     return _without_empty_parts(plan)
 
 
-# A photo part's swatches are ranked by the palette they are written with, not the library's own: a
-# recolourable swatch takes the photo's colour anyway, so what tells swatches apart is how much light
-# and dark detail they keep around it (a white plastic seat is smooth, most fabrics are not), and a
-# natural one is judged after its shift toward the colour. The written palettes of this many nearest library
-# swatches are compared (about 20 ms a part).
+# plan_parts ranks a part's M nearest library swatches by the palettes they are written with. For the
+# user's own photo the pool is wider: its colours come from a real surface under real light, often far
+# from every swatch's own colour (a white lacquer, a black metal), so the M nearest library colours are
+# an arbitrary few of the textures that could take it; what tells them apart is how much light and
+# dark detail they keep around the colour (a white plastic seat is smooth, most fabrics are not). The
+# written palettes of this many nearest library swatches are compared, the best M kept.
 PHOTO_CANDIDATES = 48
+USER_PHOTO = "photo:"  # the id prefix of image objects from the user's photo (core/photo_parts.py)
 
 
 def photo_plans(image_object, library, *, randomize: bool = False, seed: int = 0,
                 space: str = DEFAULT_SPACE) -> list:
-    """part_swatches.plan_parts for a photo's parts, the alternatives ranked by written distance (see above)."""
+    """part_swatches.plan_parts for the user's photo's parts, from PHOTO_CANDIDATES candidates (see above)."""
     from ..core.textures import TOP_M, choose
 
     plans = part_swatches.plan_parts(image_object, library, seed=seed, space=space, m=PHOTO_CANDIDATES)

@@ -144,18 +144,21 @@ def test_colorize_by_image_gives_each_part_its_nearest_swatch(sofa):
         assert material[materials.SWATCH_ID] == slot.swatch_id
         swatch = lib.by_id[slot.swatch_id]
         assert swatch.category == category
-        # Randomize off: the nearest by the library's distance (equation 2), the next M-1 kept in order.
-        nearest = lib.top_matches(part.palette.colors, category, space=bpy.context.scene.fcol.color_space)
-        assert slot.swatch_id == nearest[0].swatch.id and slot.chosen == 0
-        assert [a.swatch_id for a in slot.alternatives] == [m.swatch.id for m in nearest]
-        # Distances are of the swatches as written (recoloured for the part), each no farther than as it is.
-        written = [part_swatches.written_match(lib, m, part.palette.colors, recolour.target_colour(
-            part.palette.colors), space=bpy.context.scene.fcol.color_space) for m in nearest]
-        assert [a.distance for a in slot.alternatives] == pytest.approx([m.distance for m in written], rel=1e-5)
+        # Randomize off: the library's M nearest by equation 2, ranked by the distance of their palettes
+        # as written (recoloured for the part), the nearest so written chosen.
+        space = bpy.context.scene.fcol.color_space
+        nearest = lib.top_matches(part.palette.colors, category, space=space)
+        written = part_swatches.written_matches(lib, nearest, part.palette.colors,
+                                                recolour.target_colour(part.palette.colors), space)
+        assert slot.swatch_id == written[0].swatch.id and slot.chosen == 0
+        assert [a.swatch_id for a in slot.alternatives] == [m.swatch.id for m in written]
+        assert {a.swatch_id for a in slot.alternatives} == {m.swatch.id for m in nearest}
+        distances = [a.distance for a in slot.alternatives]
+        assert distances == pytest.approx([m.distance for m in written], rel=1e-5) and distances == sorted(distances)
         assert slot.distance == pytest.approx(written[0].distance, rel=1e-5)
         if materials_core.category(category).recolourable:
             assert material[materials.TINT] == palette.to_hex(recolour.target_colour(part.palette.colors))
-            assert all(w.distance <= m.distance + 1e-6 for w, m in zip(written, nearest))
+            assert all(w.distance <= w.raw_distance + 1e-6 for w in written)
         image = next(n.image for n in material.node_tree.nodes if n.type == "TEX_IMAGE")
         assert Path(bpy.path.abspath(image.filepath)).is_file()
 
@@ -295,12 +298,14 @@ def test_scene_by_example_follows_counterparts_and_names_the_rest(room, capfd):
         assert obj.fcol.colorized_by == reference.id and reference.category == obj.fcol.category
         assert 1 <= len(obj.material_slots) == len(obj.fcol.slots) <= len(reference.parts)
         for slot in obj.fcol.slots:
-            if slot.swatch_id:  # the nearest swatch to the counterpart's part
+            if slot.swatch_id:  # the nearest swatch to the counterpart's part, as written
                 assert lib.by_id[slot.swatch_id].category == slot.category
                 part = reference.parts[slot.part_index]
-                nearest = lib.top_matches(part.palette.colors, slot.category, m=1,
-                                          space=bpy.context.scene.fcol.color_space)[0]
-                assert slot.swatch_id == nearest.swatch.id
+                space = bpy.context.scene.fcol.color_space
+                written = part_swatches.written_matches(
+                    lib, lib.top_matches(part.palette.colors, slot.category, space=space), part.palette.colors,
+                    recolour.target_colour(part.palette.colors), space)
+                assert slot.swatch_id == written[0].swatch.id
     assert _slot_state(others) == before
     printed = capfd.readouterr()
     summary = bpy.context.scene.fcol.scene_summary
