@@ -390,6 +390,9 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
     from furniture_colorizer.bridge import library, recommend as scheme
     from furniture_colorizer.core.theme_adapt import DEFAULT_STRENGTH
 
+    # The inputs as this run reads them: digested at its start, and again at its end, since
+    # the code or classifiers may change under a run that takes minutes.
+    inputs = {"render": files_digest(RENDER_INPUTS), "decisions": files_digest(DECISION_INPUTS)}
     furniture_colorizer.register()
     start = time.perf_counter()
     lib = library.get_library()
@@ -451,7 +454,9 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
         "time_per_scene_s": times,
         "themes": [{"source": label, "kind": kind, "colors": [to_hex(c) for c in rgb]} for label, kind, rgb in themes],
         "scenes": list(scenes),
-        "inputs": {"render": files_digest(RENDER_INPUTS), "decisions": files_digest(DECISION_INPUTS)},
+        "inputs": inputs,
+        "inputs_changed_during_run": inputs != {"render": files_digest(RENDER_INPUTS),
+                                                "decisions": files_digest(DECISION_INPUTS)},
         "render": {"size": list(RENDER), "samples": SAMPLES, "engine": "CYCLES", "view_transform": "Standard",
                    "furniture_only": True},
         "checks": checks(summary, times),
@@ -481,7 +486,8 @@ def compare_previous(report: dict, path: Path) -> dict | None:
         return None
     pairs = list(zip(before.get("renders", []), report["renders"]))
     same = sum(a.get("palette") == b["palette"] and a.get("path") == b["path"] for a, b in pairs)
-    return {"inputs_equal": before.get("inputs") == report["inputs"],
+    return {"inputs_equal": before.get("inputs") == report["inputs"] and not before.get("inputs_changed_during_run")
+            and not report["inputs_changed_during_run"],
             "figures_equal": before.get("methods") == report["methods"]
             and before.get("strengths") == report["strengths"],
             "renders_equal": f"{same} of {len(report['renders'])}",
