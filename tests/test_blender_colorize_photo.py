@@ -94,3 +94,25 @@ def test_a_one_component_object_and_a_reference_with_more_parts_than_components(
     assert len(set(indices.tolist())) == 1  # one component: one part, whichever wins
     # The parts no face falls in get no slot and no material.
     assert len(cube.material_slots) == len(cube.fcol.slots) == 1 and len(report["parts"]) == 1
+
+
+def test_a_photos_parts_take_the_best_written_swatch_of_a_wider_pool(empty_scene):
+    from dataclasses import replace
+
+    from furniture_colorizer.bridge import colorization, library
+    from furniture_colorizer.core import part_swatches
+
+    lib = library.get_library()
+    db = colorization.get_database()
+    render = max((o for o in db.image_objects.values() if o.category == "sofa" and o.source == "render"),
+                 key=lambda o: len(o.parts))
+    photo = replace(render, id="photo:test.jpg", source="photo")  # the user's photo, with roles read
+    wide = colorization.photo_plans(photo, lib)
+    narrow = part_swatches.plan_parts(photo, lib)
+    assert len(wide) == len(narrow) == len(render.parts)
+    for w, n in zip(wide, narrow):
+        if not n.matches:
+            continue
+        distances = [m.distance for m in w.matches]
+        assert distances == sorted(distances) and len(w.matches) == len(n.matches)
+        assert w.match.distance <= n.match.distance + 1e-9  # the pool holds the narrow one's candidates
