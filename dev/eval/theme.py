@@ -278,7 +278,7 @@ RENDER_INPUTS = ("bridge/materials.py", "bridge/uv.py", "core/recolour.py", "cor
 # What decides what is written (the code, the classifiers that say what a part is, the scheme model, the
 # database), recorded in the report: two reports of equal inputs have equal figures, and two reports whose
 # figures differ show which of these changed between them.
-DECISION_INPUTS = ("core", "bridge", "app", "database/segmentation", "database/scheme_model",
+DECISION_INPUTS = ("core", "bridge", "app", "database/segmentation", "database/face_labels", "database/scheme_model",
                    "database/image_objects.json", "database/overrides")
 
 
