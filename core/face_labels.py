@@ -340,6 +340,10 @@ class FaceClassifier:
     boost: JointBoost
     columns: tuple = mesh_features.LOCAL_FEATURE_NAMES  # of FACE_FEATURE_NAMES
     smoothness: float = DEFAULT_SMOOTHNESS
+    # > 0: `smoothness` holds for a piece of this many faces, another's is scaled by sqrt(faces / this).
+    # Relative to the mean face and edge, the data term grows with the face count and the boundary term
+    # with its square root, so one lambda over-smooths coarse meshes and under-smooths fine ones.
+    reference_faces: float = 0.0
     _index: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -350,6 +354,8 @@ class FaceClassifier:
             raise FaceLabelError("the face classifier's arrays do not match its columns and labels")
         if not np.isfinite(self.smoothness) or self.smoothness < 0:
             raise FaceLabelError("the face classifier's smoothness must be a non-negative number")
+        if not np.isfinite(self.reference_faces) or self.reference_faces < 0:
+            raise FaceLabelError("the face classifier's reference face count must be a non-negative number")
         index = np.array([FACE_FEATURE_NAMES.index(c) for c in self.columns], dtype=np.intp)
         object.__setattr__(self, "_index", index)
 
@@ -359,13 +365,19 @@ class FaceClassifier:
 
     @classmethod
     def fit(cls, local, y, labels, sample_weight=None, columns=mesh_features.LOCAL_FEATURE_NAMES,
-            smoothness=DEFAULT_SMOOTHNESS, rounds=150, bins=32) -> "FaceClassifier":
+            smoothness=DEFAULT_SMOOTHNESS, rounds=150, bins=32, reference_faces=0.0) -> "FaceClassifier":
         """Trains on rows of local features (all LOCAL_FEATURE_NAMES columns, then the POSITION_FEATURES when
         `columns` use them: `with_position`) and label indices y."""
         index = [FACE_FEATURE_NAMES.index(c) for c in columns]
         boost = JointBoost.fit(np.asarray(local)[:, index], y, len(labels), sample_weight=sample_weight,
                                rounds=rounds, bins=bins)
-        return cls(tuple(labels), boost, tuple(columns), float(smoothness))
+        return cls(tuple(labels), boost, tuple(columns), float(smoothness), float(reference_faces))
+
+    def smoothness_for(self, n_faces: int) -> float:
+        """lambda for a piece of n_faces faces."""
+        if self.reference_faces <= 0:
+            return self.smoothness
+        return self.smoothness * float(np.sqrt(max(int(n_faces), 1) / self.reference_faces))
 
     def predict_proba(self, local) -> np.ndarray:
         """(S, K) label probabilities of rows as `fit` takes them."""
@@ -374,6 +386,7 @@ class FaceClassifier:
     def to_arrays(self) -> dict:
         return {**self.boost.to_arrays("boost_"), "labels": np.array(self.labels, dtype=str),
                 "columns": np.array(self.columns, dtype=str), "smoothness": np.array(self.smoothness),
+                "reference_faces": np.array(self.reference_faces),
                 "schema": np.array(_SCHEMA), "schema_version": np.array(_VERSION)}
 
     @classmethod
@@ -383,7 +396,9 @@ class FaceClassifier:
                 raise FaceLabelError("not a face classifier of this version")
             labels = tuple(str(s) for s in np.asarray(arrays["labels"]).reshape(-1))
             columns = tuple(str(s) for s in np.asarray(arrays["columns"]).reshape(-1))
-            return cls(labels, JointBoost.from_arrays(arrays, "boost_"), columns, float(arrays["smoothness"]))
+            reference = float(arrays["reference_faces"]) if "reference_faces" in arrays else 0.0
+            return cls(labels, JointBoost.from_arrays(arrays, "boost_"), columns, float(arrays["smoothness"]),
+                       reference)
         except (KeyError, TypeError, ValueError) as exc:
             raise FaceLabelError(f"the face classifier is corrupt: {exc}") from None
 
@@ -497,7 +512,7 @@ def label_faces(vertices, triangles, classifier: FaceClassifier, *, smoothness=N
     rows = with_position(X, triangles, faces, local) if classifier.uses_position else local
     proba = propagate(X, triangles, graph, faces, classifier.predict_proba(rows))
     t2 = time.perf_counter()
-    lam = classifier.smoothness if smoothness is None else float(smoothness)
+    lam = classifier.smoothness_for(len(triangles)) if smoothness is None else float(smoothness)
     labels, energies = smooth(X, triangles, proba, lam, graph)
     t3 = time.perf_counter()
     seconds = {"features": t1 - t0, "unary": t2 - t1, "graph_cut": t3 - t2}

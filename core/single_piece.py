@@ -35,9 +35,9 @@ from .jsonfile import read_versioned
 
 # Share of the area one component must hold to be labelled face by face, measured on the 158 held-out models
 # (dev/eval/single_piece.py, reports/single_piece.json "threshold"). With their real components, a largest
-# component of 0.8-0.9 of the area is nearly always one role (the vote 0.97, face by face 0.75), and at 0.95 or
-# more face by face wins (0.99 against 0.90): 0.9 and 0.95 tie best (0.823, never: 0.817). As merged exports
-# (all but the pieces holding under a tenth of the area welded), 0.9 gets 0.703 and 0.95 only 0.644.
+# component of 0.8-0.9 of the area is nearly always one role (the vote 0.97, face by face 0.77): any threshold
+# below 0.9 loses there, and 0.9 loses nothing (0.854, as never). As merged exports (all but the pieces holding
+# under a tenth of the area welded) 0.9 gets 0.721, 0.95 only 0.661 and never 0.633.
 DOMINANT_SHARE = 0.9
 # A role no face gives this probability is left out of the cut: every label costs one max-flow per cycle.
 MIN_LABEL_PROBABILITY = 0.2
@@ -85,6 +85,7 @@ class FaceClassifierSet:
         for name, clf in sorted(self.classifiers.items()):
             clf.save(folder / f"{name}.npz")
             entries[name] = {"file": f"{name}.npz", "labels": list(clf.labels), "smoothness": clf.smoothness,
+                             "reference_faces": clf.reference_faces,
                              "rounds": int(len(clf.boost.features))}
         index = {"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "features": features,
                  "classifiers": entries, "categories": dict(sorted(self.categories.items())), **meta}
@@ -151,7 +152,7 @@ def split_component(vertices, triangles, tri_component, component: int, sample_f
     role_proba = fl.propagate(X, sub, graph, local_index, classifier.predict_proba(rows))
     proba = role_proba if membership is None else role_proba @ np.asarray(membership, dtype=np.float64)
     t1 = time.perf_counter()
-    labels = cut(X, sub, proba, classifier.smoothness, graph)
+    labels = cut(X, sub, proba, classifier.smoothness_for(len(sub)), graph)
     t2 = time.perf_counter()
     present, first = np.unique(labels, return_index=True)
     present = present[np.argsort(first)]  # the label of the component's first face keeps its id

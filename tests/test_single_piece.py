@@ -262,3 +262,15 @@ def test_segment_tool_splits_a_single_piece_obj(sofa, tmp_path):
     report = json.loads(out.stdout)
     assert len(report["faces"]) == len(triangles) and len(set(report["faces"])) >= 3
     assert "labelled face by face" in report["note"] and len(report["components"]) >= 3
+
+
+def test_a_scaled_smoothness_follows_the_face_count_and_survives_the_arrays(faces, tmp_path):
+    clf = faces.for_category("sofa")
+    scaled = fl.FaceClassifier(clf.labels, clf.boost, clf.columns, 8.0, 10_000.0)
+    assert scaled.smoothness_for(10_000) == 8.0 and np.isclose(scaled.smoothness_for(40_000), 16.0)
+    assert np.isclose(scaled.smoothness_for(100), 0.8)
+    assert fl.FaceClassifier(clf.labels, clf.boost, clf.columns, 8.0).smoothness_for(100) == 8.0  # not scaled
+    scaled.save(tmp_path / "scaled.npz")
+    assert fl.FaceClassifier.load(tmp_path / "scaled.npz").reference_faces == 10_000.0
+    with pytest.raises(fl.FaceLabelError, match="reference face count"):
+        fl.FaceClassifier(clf.labels, clf.boost, clf.columns, 8.0, -1.0)

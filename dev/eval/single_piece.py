@@ -240,7 +240,7 @@ def main(argv=None) -> int:
     classifiers = seg.ClassifierSet.load(paths.DATABASE / "segmentation")
     faces = single_piece.FaceClassifierSet.load(args.faces, seg.feature_digest(), lambda c: roles.category(c).roles)
     cache = seg.FeatureCache(paths.CACHE / "face_labels" / "features", capacity=4)
-    report = {"face_classifiers": {k: faces.meta[k] for k in ("smoothness", "train_models", "rounds")},
+    report = {"face_classifiers": {k: faces.meta.get(k) for k in ("smoothness", "reference_faces", "train_models", "rounds")},
               "dominant_share": single_piece.DOMINANT_SHARE, "sources": {}}
     all_hybrid, all_merged, held_out = [], [], []
     prior = None

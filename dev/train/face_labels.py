@@ -11,7 +11,9 @@ dev/train/segmentation.py plans them) a per-face JointBoost over all local
 features: the product's meshes are Z up, so the orientation columns stay.
 The smoothness lambda of the graph cut is chosen by 3-fold cross-validation
 over the training models (the one-standard-error rule of dev/eval/psb.py,
-pooled over every category). Test models and the outside sources are never
+pooled over every category), one lambda for every piece against one scaled
+by the square root of the piece's face count (FaceClassifier.reference_faces),
+whichever scores better there. Test models and the outside sources are never
 seen here.
 """
 
@@ -37,6 +39,10 @@ FEATURE_CACHE = paths.CACHE / "face_labels" / "features"
 ROUNDS = 100
 FACES_PER_MODEL = 600
 LAMBDAS = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+# lambda as it holds at this many faces, scaled by sqrt(faces / REFERENCE_FACES) on other pieces
+# (FaceClassifier.reference_faces); cross-validated beside a lambda for every piece alike.
+REFERENCE_FACES = 10_000
+SCALED_LAMBDAS = (2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0, 256.0)
 FOLDS = 3
 
 
@@ -103,11 +109,11 @@ def training_rows(pieces: list[Piece], faces: int, position: bool = True, seed: 
 
 
 def fit(category_roles: tuple, pieces: list[Piece], rounds: int, faces: int, smoothness: float,
-        position: bool = True) -> fl.FaceClassifier:
+        position: bool = True, reference_faces: float = 0.0) -> fl.FaceClassifier:
     X, y, w = training_rows(pieces, faces, position)
     columns = fl.FACE_FEATURE_NAMES if position else mf.LOCAL_FEATURE_NAMES
     return fl.FaceClassifier.fit(X, y, category_roles, sample_weight=w, columns=columns, smoothness=smoothness,
-                                 rounds=rounds)
+                                 rounds=rounds, reference_faces=reference_faces)
 
 
 def probabilities(piece: Piece, classifier: fl.FaceClassifier):
@@ -135,11 +141,13 @@ def choose_lambda(scores: np.ndarray, lambdas=LAMBDAS) -> tuple[float, float]:
     return float(lambdas[int(within.min())]), float(lambdas[best])
 
 
-def out_of_fold(category_roles, pieces: list[Piece], rounds: int, faces: int, lambdas=LAMBDAS) -> np.ndarray:
-    """(models, lambdas) accuracy of each model's graph cut by a classifier that never saw it."""
+def out_of_fold(category_roles, pieces: list[Piece], rounds: int, faces: int) -> tuple[np.ndarray, np.ndarray]:
+    """(models, LAMBDAS) and (models, SCALED_LAMBDAS) accuracy of each model's graph cut by a classifier that never
+    saw it: one lambda for every piece, and lambda scaled by the piece's face count."""
     order = sorted(range(len(pieces)), key=lambda i: pieces[i].id)
     folds = [order[k::FOLDS] for k in range(FOLDS)]
-    scores = np.full((len(pieces), len(lambdas)), np.nan)
+    scores = np.full((len(pieces), len(LAMBDAS)), np.nan)
+    scaled = np.full((len(pieces), len(SCALED_LAMBDAS)), np.nan)
     for held in folds:
         rest = [pieces[i] for i in order if i not in held]
         if not rest or not held:
@@ -147,10 +155,12 @@ def out_of_fold(category_roles, pieces: list[Piece], rounds: int, faces: int, la
         clf = fit(category_roles, rest, rounds, faces, 0.0)
         for i in held:
             X, graph, proba = probabilities(pieces[i], clf)
-            for j, lam in enumerate(lambdas):
-                labels = single_piece.cut(X, pieces[i].triangles, proba, lam, graph)
-                scores[i, j] = accuracy(pieces[i], labels)
-    return scores
+            factor = np.sqrt(len(pieces[i].triangles) / REFERENCE_FACES)
+            for grid, out, f in ((LAMBDAS, scores, 1.0), (SCALED_LAMBDAS, scaled, factor)):
+                for j, lam in enumerate(grid):
+                    labels = single_piece.cut(X, pieces[i].triangles, proba, lam * f, graph)
+                    out[i, j] = accuracy(pieces[i], labels)
+    return scores, scaled
 
 
 def train_all(pieces: list[Piece], rounds: int, faces: int, tune: bool, log=print):
@@ -159,25 +169,39 @@ def train_all(pieces: list[Piece], rounds: int, faces: int, tune: bool, log=prin
     groups, assignment = seg_training.plan(train)
     by_group = {name: (roles.category(cats[0]).roles, [p for p in train if p.category in cats])
                 for name, cats in groups.items()}
-    lam, curve, best = fl.DEFAULT_SMOOTHNESS, {}, None
+    lam, curve, best, reference, scaled_curve = fl.DEFAULT_SMOOTHNESS, {}, None, 0.0, {}
     if tune:
-        rows = []
+        rows, scaled_rows = [], []
         for name, (category_roles, members) in by_group.items():
             if len(members) >= FOLDS:
-                s = out_of_fold(category_roles, members, rounds, faces)
-                rows.append(s[~np.isnan(s).any(axis=1)])
-                log(f"  lambda folds: {name} ({len(members)} models) {np.round(rows[-1].mean(axis=0), 3).tolist()}")
-        scores = np.concatenate(rows)
+                s, z = out_of_fold(category_roles, members, rounds, faces)
+                keep = ~(np.isnan(s).any(axis=1) | np.isnan(z).any(axis=1))
+                rows.append(s[keep])
+                scaled_rows.append(z[keep])
+                log(f"  lambda folds: {name} ({len(members)} models) {np.round(rows[-1].mean(axis=0), 3).tolist()}, "
+                    f"scaled {np.round(scaled_rows[-1].mean(axis=0), 3).tolist()}")
+        scores, scaled = np.concatenate(rows), np.concatenate(scaled_rows)
         lam, best = choose_lambda(scores)
+        lam_scaled, best_scaled = choose_lambda(scaled, SCALED_LAMBDAS)
         curve = {str(l): round(float(v), 4) for l, v in zip(LAMBDAS, scores.mean(axis=0))}
-        log(f"  lambda {lam} (best {best}); out-of-fold accuracy by lambda {curve}")
+        scaled_curve = {str(l): round(float(v), 4) for l, v in zip(SCALED_LAMBDAS, scaled.mean(axis=0))}
+        at = dict(zip(LAMBDAS, scores.mean(axis=0)))[lam]
+        at_scaled = dict(zip(SCALED_LAMBDAS, scaled.mean(axis=0)))[lam_scaled]
+        log(f"  one lambda: {lam} (best {best}) {curve}; scaled by face count: {lam_scaled} (best {best_scaled}) "
+            f"{scaled_curve}")
+        if at_scaled > at:
+            lam, best, reference = lam_scaled, best_scaled, float(REFERENCE_FACES)
+        log(f"  lambda {lam}" + (f" at {REFERENCE_FACES} faces, scaled by sqrt(faces / {REFERENCE_FACES})"
+                                 if reference else " for every piece"))
     classifiers = {}
     for name, (category_roles, members) in by_group.items():
         t0 = time.perf_counter()
-        classifiers[name] = fit(category_roles, members, rounds, faces, lam)
+        classifiers[name] = fit(category_roles, members, rounds, faces, lam, reference_faces=reference)
         log(f"  trained {name} on {len(members)} models in {time.perf_counter() - t0:.1f} s")
     categories = {c: name for c, (name, _) in assignment.items()}
-    meta = {"smoothness": lam, "smoothness_best": best, "out_of_fold_accuracy_by_smoothness": curve,
+    meta = {"smoothness": lam, "smoothness_best": best, "reference_faces": reference,
+            "out_of_fold_accuracy_by_smoothness": curve,
+            "out_of_fold_accuracy_by_smoothness_scaled": scaled_curve,
             "rounds": rounds, "faces_per_model": faces, "train_models": len(train),
             "notes": {c: note for c, (_, note) in sorted(assignment.items())},
             "trained_by": "dev.train.face_labels"}
