@@ -35,9 +35,9 @@ from .jsonfile import read_versioned
 
 # Share of the area one component must hold to be labelled face by face, measured on the 158 held-out models
 # (dev/eval/single_piece.py, reports/single_piece.json "threshold"). With their real components, a largest
-# component of 0.8-0.9 of the area is nearly always one role (the vote 0.97, face by face 0.77): any threshold
+# component of 0.8-0.9 of the area is nearly always one role (the vote 0.97, face by face 0.76): any threshold
 # below 0.9 loses there, and 0.9 loses nothing (0.854, as never). As merged exports (all but the pieces holding
-# under a tenth of the area welded) 0.9 gets 0.721, 0.95 only 0.661 and never 0.633.
+# under a tenth of the area welded) 0.9 gets 0.711, 0.95 only 0.657 and never 0.633.
 DOMINANT_SHARE = 0.9
 # A role no face gives this probability is left out of the cut: every label costs one max-flow per cycle.
 MIN_LABEL_PROBABILITY = 0.2
