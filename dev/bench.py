@@ -127,6 +127,7 @@ def bench_segment(repeats):
         cached[key] = round(statistics.median(runs), 4)
     vertices, triangles, components = _library_meshes()["20000"]
     n = len(triangles)
+    single = _single_piece(vertices, triangles, classifiers)
     every = mesh_features.FaceSample(np.arange(n), np.ones(n), components.astype(np.int64))
     start = time.perf_counter()
     mesh_features.local_features(vertices, triangles, every)
@@ -137,7 +138,27 @@ def bench_segment(repeats):
         "segment_triangles": sizes,
         "segment_every_face_20000_s": round(exact, 4),
         "segment_every_face_vs_cold_20000": round(exact / cold["20000"], 2),
+        **single,
     }
+
+
+def _single_piece(vertices, triangles, classifiers) -> dict:
+    """The 20k model read as one connected piece (a merged export): its faces labelled by the per-face path."""
+    from furniture_colorizer.core import roles, segmentation, single_piece
+
+    faces = single_piece.FaceClassifierSet.load(paths.DATABASE / "face_labels", segmentation.feature_digest(),
+                                                lambda c: roles.category(c).roles)
+    one_piece = np.zeros(len(triangles), dtype=np.int64)
+    runs, labels = [], 0
+    for _ in range(3):
+        cache = segmentation.FeatureCache(capacity=4)
+        start = time.perf_counter()
+        result = segmentation.segment(vertices, triangles, "chair", classifiers, tri_component=one_piece,
+                                      cache=cache, face_classifiers=faces)
+        runs.append(time.perf_counter() - start)
+        labels = len(set(result.component_labels()))
+    return {"segment_single_piece_20000_cold_s": round(statistics.median(runs), 4),
+            "segment_single_piece_20000_labels": labels}
 
 
 def bench_colorize(repeats):
