@@ -129,6 +129,11 @@ def _model(path: Path, category: str, unit: str | None, up: str | None) -> Loade
     correction = Matrix.Scale(guess.scale / IMPORT_SCALE, 4)
     if guess.up == "z":
         correction = correction @ Y_UP_TO_Z_UP
+    return _placed(obj, correction, category, path, guess)
+
+
+def _placed(obj, correction: Matrix, category: str, path: Path, guess: units.UnitGuess) -> Loaded:
+    """The imported object corrected to metres and Z-up, standing on the ground, of `category`."""
     obj.data.transform(correction)
     scene_builder.stand_on_origin(obj)
     obj.fcol.category = category
@@ -160,8 +165,4 @@ def _imported_model(path: Path, category: str, unit: str | None, up: str | None)
     correction = Matrix.Scale(guess.scale, 4)
     if guess.up == "y":
         correction = Y_UP_TO_UPRIGHT @ correction
-    obj.data.transform(correction)
-    scene_builder.stand_on_origin(obj)
-    obj.fcol.category = category
-    bpy.context.view_layer.update()
-    return Loaded([obj], str(path), guess)
+    return _placed(obj, correction, category, path, guess)

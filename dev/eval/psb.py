@@ -41,6 +41,7 @@ import numpy as np
 
 from dev import files, paths
 from dev.args import Parser
+from dev.train import face_labels as face_training
 from furniture_colorizer.core import face_labels as fl
 from furniture_colorizer.core import mesh_features as mf
 from furniture_colorizer.core import off
@@ -180,19 +181,10 @@ def probabilities(mesh: PsbMesh, classifier, budget, graph) -> np.ndarray:
 
 
 def choose_lambda(scores) -> tuple[float, float]:
-    """(lambda, the best-scoring lambda) from (meshes, LAMBDAS) inner validation accuracies.
-
-    The one-standard-error rule: the smallest lambda whose mean is within one standard error (of the
-    per-mesh differences to the best) of the best mean. A few validation meshes make the best alone
-    noisy, and a lambda too large can wipe out a whole part.
-    """
-    mean = scores.mean(axis=0)
-    best = int(np.argmax(mean))
-    n = scores.shape[0]
-    diff = scores[:, [best]] - scores
-    se = diff.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.zeros(len(mean))
-    within = np.flatnonzero(mean >= mean[best] - se)
-    return float(LAMBDAS[int(within.min())]), float(LAMBDAS[best])
+    """(lambda, the best-scoring lambda) from (meshes, LAMBDAS) inner validation accuracies, by the
+    one-standard-error rule the product's face classifiers are tuned with: a few validation meshes make
+    the best alone noisy, and a lambda too large can wipe out a whole part."""
+    return face_training.choose_lambda(np.asarray(scores, dtype=np.float64), LAMBDAS)
 
 
 def sweep(meshes, classifier, budget, graphs, lambdas) -> np.ndarray:

@@ -10,7 +10,7 @@ its component's role. Per category (or family of categories, as
 dev/train/segmentation.py plans them) a per-face JointBoost over all local
 features: the product's meshes are Z up, so the orientation columns stay.
 The smoothness lambda of the graph cut is chosen by 3-fold cross-validation
-over the training models (the one-standard-error rule of dev/eval/psb.py,
+over the training models (the one-standard-error rule, `choose_lambda`, which dev/eval/psb.py uses too,
 pooled over every category), one lambda for every piece against one scaled
 by the square root of the piece's face count (FaceClassifier.reference_faces),
 whichever scores better there. Test models and the outside sources are never
