@@ -19,7 +19,6 @@ seen here.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -66,22 +65,15 @@ class Piece:
 
 
 def load_pieces(folder: Path, log=print, cache_folder: Path = FEATURE_CACHE) -> list[Piece]:
-    index_path = folder / "index.json"
-    if not index_path.is_file():
-        raise SystemExit(f"no model library at {folder}: run `make models` first")
-    index = json.loads(index_path.read_text(encoding="utf-8"))
     cache = seg.FeatureCache(cache_folder, capacity=1)
-    out, t0 = [], time.perf_counter()
-    for k, record in enumerate(sorted(index["models"], key=lambda r: r["id"]), 1):
-        with np.load(folder / f"{record['id']}.npz", allow_pickle=False) as a:
-            vertices, triangles = seg.clean_mesh(a["vertices"], a["triangles"])
-            tri_component = a["tri_component"].astype(np.int64)
-            component_role = a["component_role"].astype(np.int64)
+    out = []
+    for record, a in seg_training.library_models(folder, "one-piece features", log):
+        vertices, triangles = seg.clean_mesh(a["vertices"], a["triangles"])
+        tri_component = a["tri_component"].astype(np.int64)
+        component_role = a["component_role"].astype(np.int64)
         features = cache.get(vertices, triangles, np.zeros(len(triangles), np.int64), checked=True)
         out.append(Piece(record["id"], record["category"], record.get("split", "outside"), vertices, triangles,
                          component_role[tri_component], tri_component, component_role, features))
-        if k % 50 == 0:
-            log(f"  one-piece features {k}/{len(index['models'])} ({time.perf_counter() - t0:.0f} s)")
     return out
 
 

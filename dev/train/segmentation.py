@@ -63,22 +63,29 @@ def component_materials(arrays, features: seg.MeshFeatures) -> np.ndarray:
     return table.argmax(axis=1)
 
 
-def load_models(folder: Path = MODELS, cache_folder: Path = FEATURE_CACHE, log=print,
-                source: str = "sh3d") -> list[LabelledModel]:
+def library_models(folder: Path, what: str, log=print):
+    """(record, arrays) of each model of a built library, in id order, logging progress as `what`."""
     index_path = folder / "index.json"
     if not index_path.is_file():
         raise SystemExit(f"no model library at {folder}: run `make models` (or `make database`) first")
-    index = json.loads(index_path.read_text(encoding="utf-8"))
-    cache = seg.FeatureCache(cache_folder, capacity=1)
-    out, t0 = [], time.perf_counter()
-    for k, record in enumerate(sorted(index["models"], key=lambda r: r["id"]), 1):
+    records = sorted(json.loads(index_path.read_text(encoding="utf-8"))["models"], key=lambda r: r["id"])
+    t0 = time.perf_counter()
+    for k, record in enumerate(records, 1):
         with np.load(folder / f"{record['id']}.npz", allow_pickle=False) as a:
-            features = cache.get(a["vertices"], a["triangles"], a["tri_component"])
-            out.append(LabelledModel(record["id"], record["category"], record["split"],
-                                     a["component_role"].astype(np.int64), features,
-                                     component_materials(a, features), source))
+            yield record, a
         if k % 50 == 0:
-            log(f"  features {k}/{len(index['models'])} ({time.perf_counter() - t0:.0f} s)")
+            log(f"  {what} {k}/{len(records)} ({time.perf_counter() - t0:.0f} s)")
+
+
+def load_models(folder: Path = MODELS, cache_folder: Path = FEATURE_CACHE, log=print,
+                source: str = "sh3d") -> list[LabelledModel]:
+    cache = seg.FeatureCache(cache_folder, capacity=1)
+    out = []
+    for record, a in library_models(folder, "features", log):
+        features = cache.get(a["vertices"], a["triangles"], a["tri_component"])
+        out.append(LabelledModel(record["id"], record["category"], record["split"],
+                                 a["component_role"].astype(np.int64), features,
+                                 component_materials(a, features), source))
     return out
 
 
