@@ -155,15 +155,30 @@ class Problem:
                     groups[node].setdefault(id(m), (m, []))[1].append(other)
             self._groups = [[(m, np.array(nb)) for m, nb in g.values()] for g in groups]
             self._unary32 = [u.astype(np.float32) for u in self.unary]
+            # What conditional() gathers per group: one neighbour's row (its index), or the rows of several
+            # (an index array), summed over them.
+            self._gathers = [[(m, int(nb[0]) if len(nb) == 1 else nb) for m, nb in g] for g in self._groups]
         return self._groups
 
     def conditional(self, node: int, x: np.ndarray) -> np.ndarray:
-        """Energies (float32) of every state of `node`, (R, S), given the rest of each configuration x (R, n)."""
-        groups = self.groups()[node]
-        out = np.repeat(self._unary32[node][None], len(x), axis=0)
-        for m, nb in groups:
-            out += m[x[:, nb[0]]] if len(nb) == 1 else m[x[:, nb]].sum(axis=1)
-        return out
+        """Energies (float32) of every state of `node`, (R, S), given the rest of each configuration x (R, n).
+
+        The unary row plus each group's rows, added in the groups' order. The sampler's inner loop:
+        take() and a broadcast add are the same sums as indexing into a copy of the row per replica,
+        at less cost.
+        """
+        if self._groups is None:
+            self.groups()
+        out = None
+        for m, nb in self._gathers[node]:
+            rows = m.take(x[:, nb], axis=0)
+            if type(nb) is not int:
+                rows = np.add.reduce(rows, axis=1)
+            if out is None:
+                out = self._unary32[node] + rows
+            else:
+                out += rows
+        return np.repeat(self._unary32[node][None], len(x), axis=0) if out is None else out
 
     def tie(self, group: Sequence[int]) -> "_Tie":
         """The precomputed terms of moving `group` (nodes with one state space) together."""
@@ -176,7 +191,7 @@ class Problem:
         for i, j, w in self.edges:
             if i in inside and j in inside:
                 base += np.diagonal(w)
-                intra.append((i, j, w.astype(np.float32)))
+                intra.append((i, j, self._rows(w, False)))
             elif i in inside or j in inside:
                 member, other, m = (i, j, self._rows(w, True)) if i in inside else (j, i, self._rows(w, False))
                 entry = outside.setdefault(id(m), (m, [], []))
@@ -194,29 +209,57 @@ class _Tie:
     outside: list        # (M, outside nodes, members): M[x_outside] is the member's row
     unary32: list
 
+    def __post_init__(self):
+        # The terms of `now` gathered in a few calls: the members' unary rows stacked, the edges among
+        # them by matrix (one fancy index each), and the column of each term in the order they are added.
+        group = np.array(self.group)
+        by_matrix = {}
+        for col, (i, j, w) in enumerate(self.intra, start=len(group)):
+            entry = by_matrix.setdefault(id(w), (w, [], [], []))
+            entry[1].append(i)
+            entry[2].append(j)
+            entry[3].append(col)
+        object.__setattr__(self, "_members", group)
+        object.__setattr__(self, "_unary_rows", np.stack([self.unary32[i] for i in self.group]))
+        object.__setattr__(self, "_intra", [(w, np.array(i), np.array(j), np.array(c))
+                                            for w, i, j, c in by_matrix.values()])
+        object.__setattr__(self, "_outside", [(m, others, members, np.arange(len(others)))
+                                              for m, others, members in self.outside])
+
     def energies(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(R, S) energy of the terms touching the group with all of it at state s, and (R,) those terms now.
 
         Their difference is the exact change of the total energy.
         """
-        tied = np.repeat(self.base[None], len(x), axis=0)
-        now = np.zeros(len(x), dtype=np.float32)
-        for i in self.group:
-            now += self.unary32[i][x[:, i]]
-        for i, j, w in self.intra:
-            now += w[x[:, i], x[:, j]]
-        for m, others, members in self.outside:
-            rows = m[x[:, others]]  # (R, k, S)
-            tied += rows.sum(axis=1)
-            now += rows[np.arange(len(x))[:, None], np.arange(len(others)), x[:, members]].sum(axis=1)
-        return tied, now
+        r = len(x)
+        terms = np.empty((r, len(self.group) + len(self.intra)), dtype=np.float32)
+        terms[:, :len(self.group)] = self._unary_rows[np.arange(len(self.group)), x[:, self._members]]
+        for w, i, j, cols in self._intra:
+            terms[:, cols] = w[x[:, i], x[:, j]]
+        # A running sum adds the terms one after another, in their order: float32 sums as a loop of += gives.
+        now = np.cumsum(terms, axis=1)[:, -1]
+        tied = None
+        rows_r = np.arange(r)[:, None]
+        for m, others, members, k in self._outside:
+            rows = m.take(x[:, others], axis=0)  # (R, k, S)
+            summed = np.add.reduce(rows, axis=1)
+            if tied is None:
+                tied = self.base + summed
+            else:
+                tied += summed
+            now += rows[rows_r, k, x[:, members]].sum(axis=1)
+        return (np.repeat(self.base[None], r, axis=0) if tied is None else tied), now
 
 
 def _draw(energies: np.ndarray, inv_t: np.ndarray, rng) -> np.ndarray:
     """One state per row drawn with probability proportional to exp(-E / T) (inverse CDF)."""
-    cdf = np.cumsum(np.exp((energies.min(axis=1, keepdims=True) - energies) * inv_t), axis=1)
+    # The sampler's hottest lines: the ufuncs called directly, in place where they can be.
+    weights = np.subtract(np.minimum.reduce(energies, axis=1, keepdims=True), energies)
+    np.multiply(weights, inv_t, out=weights)
+    np.exp(weights, out=weights)
+    cdf = weights.cumsum(axis=1)
     u = rng.random(len(energies)) * cdf[:, -1]
-    return np.minimum((cdf < u[:, None]).sum(axis=1), energies.shape[1] - 1)
+    return np.minimum(np.add.reduce(np.less(cdf, u[:, None]), axis=1), energies.shape[1] - 1)
 
 
 def _check_locks(problem: Problem, locks) -> dict:
@@ -295,11 +338,12 @@ def sample(problem: Problem, *, seed: int = 0, top_k: int = 10, locks: dict | No
     rows = np.arange(replicas)
     seen = {}
     best, stable, sweeps, stopped, done = math.inf, 0, 0, "max_sweeps", 0.0
+    inv_t = (1.0 / temps).astype(np.float32)[:, None]
     for sweeps in range(1, max_sweeps + 1):
         if method == "anneal":
             t = min(1.0, (sweeps - 1) / anneal_sweeps)
             temps = np.full(replicas, scale * T_HOT * (T_COLD / T_HOT) ** t)
-        inv_t = (1.0 / temps).astype(np.float32)[:, None]
+            inv_t = (1.0 / temps).astype(np.float32)[:, None]
         for i in free:
             cond = problem.conditional(i, x)
             new = _draw(cond, inv_t, rng)  # Gibbs: all states of node i at once
@@ -320,8 +364,12 @@ def sample(problem: Problem, *, seed: int = 0, top_k: int = 10, locks: dict | No
             a, b = lo[accept], lo[accept] + 1
             x[a], x[b] = x[b].copy(), x[a].copy()
             energy[a], energy[b] = energy[b], energy[a].copy()
+        data = x.tobytes()  # one copy of every row's bytes, sliced: the keys x[r].tobytes() would give
+        width = len(data) // replicas
         for r in range(replicas):
-            seen.setdefault(x[r].tobytes(), x[r].copy())
+            key = data[r * width:(r + 1) * width]
+            if key not in seen:
+                seen[key] = x[r].copy()
         low = float(energy.min())
         if best == math.inf or low < best - 1e-6 * max(1.0, abs(best)):
             best, stable = low, 0
