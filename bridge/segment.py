@@ -1,6 +1,18 @@
-"""Segmenting a Blender mesh object with the bundled classifiers, features cached by mesh hash."""
+"""Segmenting a Blender mesh object with the bundled classifiers, features cached by mesh hash.
 
+A recommendation plans every object of the room each time (and the chairs of
+a room share one geometry), so what reading and segmenting a mesh gives is
+kept: the triangles per mesh datablock, found again only while the mesh's
+positions, corners and triangulation are equal to the ones read (three raw
+attribute reads, far cheaper than reading the triangles), and the
+segmentation per geometry, scale, category, image parts and classifiers.
+Both are what reading and segmenting again would give, so they change no
+result.
+"""
+
+import hashlib
 import tempfile
+from collections import OrderedDict
 from pathlib import Path
 
 import numpy as np
@@ -50,23 +62,100 @@ def load_face_classifiers(folder: Path) -> single_piece.FaceClassifierSet:
     return single_piece.FaceClassifierSet.load(folder, segmentation.feature_digest(), lambda c: roles.category(c).roles)
 
 
+def _raw_arrays(mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(positions (V*3), corner vertices (L), polygon of each loop triangle (T)) of a mesh whose loop
+    triangles are up to date: raw attribute reads where Blender has them, else the slower RNA ones."""
+    positions = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    corners = np.empty(len(mesh.loops), dtype=np.int32)
+    tri_polygon = np.empty(len(mesh.loop_triangles), dtype=np.int32)
+    attributes = mesh.attributes
+    position = attributes.get("position")
+    if position is not None and position.data_type == "FLOAT_VECTOR" and len(position.data) == len(mesh.vertices):
+        position.data.foreach_get("vector", positions)
+    else:
+        mesh.vertices.foreach_get("co", positions)
+    corner_vert = attributes.get(".corner_vert")
+    if corner_vert is not None and corner_vert.data_type == "INT" and len(corner_vert.data) == len(mesh.loops):
+        corner_vert.data.foreach_get("value", corners)
+    else:
+        mesh.loops.foreach_get("vertex_index", corners)
+    polygons = getattr(mesh, "loop_triangle_polygons", None)
+    if polygons is not None and len(polygons) == len(tri_polygon):
+        polygons.foreach_get("value", tri_polygon)
+    else:
+        mesh.loop_triangles.foreach_get("polygon_index", tri_polygon)
+    return positions, corners, tri_polygon
+
+
+class _Geometry:
+    """One mesh datablock's arrays as read: the raw ones that find it again, its triangles, a digest."""
+
+    def __init__(self, positions, corners, tri_polygon, triangles):
+        self.positions, self.corners, self.tri_polygon = positions, corners, tri_polygon
+        self.vertices = positions.reshape(-1, 3)
+        self.triangles = triangles.reshape(-1, 3)
+        for array in (self.positions, self.corners, self.tri_polygon, self.triangles):
+            array.setflags(write=False)  # shared by every later call: nobody may change them
+        digest = hashlib.blake2b(digest_size=16)
+        for array in (positions, corners, tri_polygon, triangles):
+            digest.update(len(array).to_bytes(8, "little"))
+            digest.update(array.tobytes())
+        self.digest = digest.digest()  # equal for meshes of equal geometry (the chairs of a room)
+
+    def matches(self, positions, corners, tri_polygon) -> bool:
+        # The loop triangles follow from the positions, the corners and the faces' sizes (each face has
+        # its corners minus two triangles, so the polygon of each triangle gives the sizes).
+        return (np.array_equal(positions, self.positions) and np.array_equal(corners, self.corners)
+                and np.array_equal(tri_polygon, self.tri_polygon))
+
+
+GEOMETRY_CAPACITY = 256   # mesh datablocks remembered
+SEGMENT_CAPACITY = 64     # segmentations remembered
+_geometry: OrderedDict = OrderedDict()
+_segmentations: OrderedDict = OrderedDict()
+
+
+def _remember(memo: OrderedDict, key, value, capacity: int):
+    memo[key] = value
+    memo.move_to_end(key)
+    while len(memo) > capacity:
+        memo.popitem(last=False)
+    return value
+
+
+def mesh_geometry(mesh) -> _Geometry:
+    """The mesh's vertices (local), triangles and polygon of each triangle, read again only when they changed."""
+    mesh.calc_loop_triangles()
+    positions, corners, tri_polygon = _raw_arrays(mesh)
+    key = mesh.as_pointer()
+    found = _geometry.get(key)
+    if found is not None and found.matches(positions, corners, tri_polygon):
+        _geometry.move_to_end(key)
+        return found
+    triangles = np.empty(len(tri_polygon) * 3, dtype=np.int32)
+    mesh.loop_triangles.foreach_get("vertices", triangles)
+    return _remember(_geometry, key, _Geometry(positions, corners, tri_polygon, triangles), GEOMETRY_CAPACITY)
+
+
+def clear_caches() -> None:
+    """Forget the remembered geometry and segmentations (the feature cache stays)."""
+    _geometry.clear()
+    _segmentations.clear()
+
+
+def _scale(obj) -> np.ndarray:
+    return np.array(obj.matrix_world.to_scale(), dtype=np.float64)
+
+
 def triangles_of(obj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(vertices scaled as the object shows them, triangles, polygon of each triangle).
 
     The object's own frame (Z up, front -Y for imported furniture), scaled by
     its scale but not rotated: a chair turned in the room is still a chair.
+    The triangles and polygons are shared, read-only arrays.
     """
-    mesh = obj.data
-    mesh.calc_loop_triangles()
-    n = len(mesh.loop_triangles)
-    triangles = np.empty(n * 3, dtype=np.int32)
-    mesh.loop_triangles.foreach_get("vertices", triangles)
-    polygon = np.empty(n, dtype=np.int32)
-    mesh.loop_triangles.foreach_get("polygon_index", polygon)
-    vertices = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-    mesh.vertices.foreach_get("co", vertices)
-    scale = np.array(obj.matrix_world.to_scale(), dtype=np.float64)
-    return vertices.reshape(-1, 3) * scale, triangles.reshape(-1, 3), polygon
+    geometry = mesh_geometry(obj.data)
+    return geometry.vertices * _scale(obj), geometry.triangles, geometry.tri_polygon
 
 
 def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[segmentation.Segmentation, np.ndarray]:
@@ -74,11 +163,26 @@ def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[se
 
     A one-piece mesh (or one whose largest component holds most of the area) has that piece split by
     per-face labels (core/single_piece.py): its "components" are then those pieces, not connected parts.
+    Remembered (see the module's docstring): the result is shared, not to be changed.
     """
-    vertices, triangles, polygon = triangles_of(obj)
-    result = segmentation.segment(vertices, triangles, category,
-                                  classifiers if classifiers is not None else get_classifiers(),
-                                  parts=parts, cache=feature_cache(), face_classifiers=get_face_classifiers())
+    geometry = mesh_geometry(obj.data)
+    scale = _scale(obj)
+    classifiers = classifiers if classifiers is not None else get_classifiers()
+    face_classifiers = get_face_classifiers()
+    key = (geometry.digest, scale.tobytes(), category, None if parts is None else tuple(tuple(p) for p in parts),
+           id(classifiers), id(face_classifiers))
+    found = _segmentations.get(key)
+    # The classifier sets are kept in the entry, so their ids cannot be another set's.
+    if found is not None and found[0] is classifiers and found[1] is face_classifiers:
+        _segmentations.move_to_end(key)
+        return found[2], found[3]
+    result = segmentation.segment(geometry.vertices * scale, geometry.triangles, category, classifiers,
+                                  parts=parts, cache=feature_cache(), face_classifiers=face_classifiers)
     polygon_component = np.zeros(len(obj.data.polygons), dtype=np.int64)
-    polygon_component[polygon] = result.tri_component
+    polygon_component[geometry.tri_polygon] = result.tri_component
+    for array in (polygon_component, result.tri_component, result.component_area, result.role_scores,
+                  result.component_role, result.component_part, result.confidence):
+        if isinstance(array, np.ndarray):
+            array.setflags(write=False)
+    _remember(_segmentations, key, (classifiers, face_classifiers, result, polygon_component), SEGMENT_CAPACITY)
     return result, polygon_component
