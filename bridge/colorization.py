@@ -26,6 +26,7 @@ record.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -166,7 +167,7 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
     if resolved.id.startswith(USER_PHOTO):
         plans = photo_plans(resolved, library, randomize=randomize, seed=seed, space=space)
     else:
-        plans = part_swatches.plan_parts(resolved, library, randomize=randomize, seed=seed, space=space)
+        plans = _part_plans(resolved, library, randomize=randomize, seed=seed, space=space)
     note = seg.note
     if unusable:
         note = f"segmentation classifiers unusable ({unusable}): every component is {seg.roles[0]}"
@@ -175,6 +176,28 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
     plan = ObjectPlan(obj.name, category, resolved, np.asarray(polygon_component, dtype=np.int64), component_part,
                       area, plans, note, fallback, unusable, confidence, match_confidence)
     return _without_empty_parts(plan)
+
+
+PART_PLANS_CAPACITY = 256
+_part_plans_memo: OrderedDict = OrderedDict()
+
+
+def _part_plans(image_object, library, *, randomize: bool, seed: int, space: str) -> list:
+    """part_swatches.plan_parts, remembered by what it reads: the library, the options and every part's roles,
+    material category and palette colours. The chairs of a room take one image object, adapted alike: they
+    share its plans instead of ranking some 20 recoloured swatches per part each. The plans are frozen."""
+    key = (id(library), bool(randomize), int(seed), space,
+           tuple((tuple(p.roles), p.material_category, np.asarray(p.palette.colors, dtype=np.float64).tobytes())
+                 for p in image_object.parts))
+    found = _part_plans_memo.get(key)
+    if found is not None and found[0] is library:  # the library is kept in the entry: its id is not another's
+        _part_plans_memo.move_to_end(key)
+        return list(found[1])
+    plans = part_swatches.plan_parts(image_object, library, randomize=randomize, seed=seed, space=space)
+    _part_plans_memo[key] = (library, tuple(plans))
+    while len(_part_plans_memo) > PART_PLANS_CAPACITY:
+        _part_plans_memo.popitem(last=False)
+    return list(plans)
 
 
 # plan_parts ranks a part's M nearest library swatches by the palettes they are written with. For the
@@ -286,9 +309,7 @@ def _record(obj, plan: ObjectPlan) -> None:
 
 def record_components(obj, polygon_component) -> np.ndarray:
     """Each part's slot lists its components, read off the polygons' material indices. Returns component -> part."""
-    mesh_data = obj.data
-    indices = np.empty(len(mesh_data.polygons), dtype=np.int32)
-    mesh_data.polygons.foreach_get("material_index", indices)
+    indices = mesh.material_indices(obj.data)
     polygon_component = np.asarray(polygon_component, dtype=np.int64)
     n = int(polygon_component.max()) + 1 if len(polygon_component) else 0
     component_part = np.full(n, -1, dtype=np.int64)

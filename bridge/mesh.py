@@ -34,6 +34,45 @@ def read_mesh(mesh) -> MeshArrays:
     return MeshArrays(vertices.reshape(-1, 3), loop_vertices, starts, totals, areas.astype(np.float64), mat_idx)
 
 
+def _material_index_attribute(mesh):
+    """The mesh's material_index attribute when it is the one Blender keeps them in, else None (none set yet)."""
+    attr = mesh.attributes.get("material_index")
+    if attr is not None and attr.data_type == "INT" and attr.domain == "FACE" and len(attr.data) == len(mesh.polygons):
+        return attr
+    return None
+
+
+def material_indices(mesh) -> np.ndarray:
+    """Every polygon's material index (int32): the same values as polygons' foreach_get, read as one raw copy
+    of the attribute where it exists (the RNA read costs about 1 ms per 10,000 faces)."""
+    out = np.empty(len(mesh.polygons), dtype=np.int32)
+    attr = _material_index_attribute(mesh)
+    if attr is not None:
+        attr.data.foreach_get("value", out)
+    else:
+        mesh.polygons.foreach_get("material_index", out)
+    return out
+
+
+def set_material_indices(mesh, indices) -> None:
+    """Set every polygon's material index, through the attribute where it exists (see material_indices)."""
+    indices = np.ascontiguousarray(indices, dtype=np.int32)
+    attr = _material_index_attribute(mesh)
+    if attr is None and mesh.attributes.get("material_index") is None:
+        # Clearing a mesh's materials removes the attribute: it is made again, as writing the RNA would.
+        try:
+            made = mesh.attributes.new("material_index", "INT", "FACE")
+        except RuntimeError:
+            made = None
+        attr = _material_index_attribute(mesh)
+        if attr is None and made is not None:
+            mesh.attributes.remove(made)
+    if attr is not None:
+        attr.data.foreach_set("value", indices)
+    else:
+        mesh.polygons.foreach_set("material_index", indices)
+
+
 def world_area_scale(obj) -> float:
     """Factor from local to world surface area (exact for uniform scale)."""
     det = abs(obj.matrix_world.to_3x3().determinant())

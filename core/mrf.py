@@ -94,14 +94,17 @@ class Problem:
         self.sizes = np.array([len(u) for u in self.unary])
         n = len(self.unary)
         self.edges = []
+        finite = set()  # ids of the matrices checked: edges that share one (the chairs') check it once
         for i, j, w in edges:
             if not (0 <= i < n and 0 <= j < n) or i == j:
                 raise MRFError(f"edge ({i}, {j}) does not join two different nodes of {n}")
             w = w if isinstance(w, np.ndarray) and w.dtype == np.float64 else np.asarray(w, dtype=np.float64)
             if w.shape != (self.sizes[i], self.sizes[j]):
                 raise MRFError(f"edge ({i}, {j}) has a {w.shape} matrix for {self.sizes[i]} x {self.sizes[j]} states")
-            if not np.all(np.isfinite(w)):
-                raise MRFError(f"edge ({i}, {j}) has energies that are not finite")
+            if id(w) not in finite:
+                if not np.all(np.isfinite(w)):
+                    raise MRFError(f"edge ({i}, {j}) has energies that are not finite")
+                finite.add(id(w))
             self.edges.append((int(i), int(j), w))
         self.ties = []
         for group in ties:

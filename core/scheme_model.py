@@ -567,6 +567,15 @@ class SchemeProblem:
         return [(cat, self.states[i][int(s)]) for i, (cat, s) in enumerate(zip(self.categories, config))]
 
 
+def _palettes_of(db, ids) -> tuple[np.ndarray, np.ndarray]:
+    """(sRGB (N, 5, 3), CIELAB (N, 5, 3)) of image objects' palettes, read-only: they are shared."""
+    rgb = np.stack([db.image_objects[o].palette.colors for o in ids])
+    lab = srgb_to_lab(rgb)
+    rgb.setflags(write=False)
+    lab.setflags(write=False)
+    return rgb, lab
+
+
 def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float = BETA, gamma: float = GAMMA,
                   locks: dict | None = None, states=None, theme_palettes=None) -> SchemeProblem:
     """The MRF of a scene of the given categories (one node each), for a user theme (5, 3) sRGB or None.
@@ -624,7 +633,12 @@ def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float
                     raise SchemeModelError(f"{ident!r} is not an image object of category {cat!r} (node {i})")
             ids.append(chosen)
             keys.append(("objects", cat, tuple(chosen)))
-            rgb = np.stack([db.image_objects[o].palette.colors for o in chosen])
+            # The states' palettes, remembered by their ids as the energies are: the chairs of a room and
+            # every later run share them.
+            rgb, lab = model.cached(("palettes", keys[-1]), lambda chosen=chosen: _palettes_of(db, chosen))
+            rgbs.append(rgb)
+            labs.append(lab)
+            continue
         rgbs.append(rgb)
         labs.append(srgb_to_lab(rgb))
 
@@ -634,23 +648,30 @@ def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float
         raise SchemeModelError(f"theme palettes are given for {len(theme_palettes)} nodes, "
                                f"the scene has {len(categories)}")
     theme_labs = list(labs)
-    adapted_data = {}
+    adapted_data, adapted_labs = {}, {}
     for i, pal in enumerate(theme_palettes or ()):
         if pal is None:
             continue
-        pal = np.asarray(pal, dtype=np.float64)
-        if pal.shape != labs[i].shape or not np.all(np.isfinite(pal)):
-            raise SchemeModelError(f"the theme palettes of node {i} are of shape {pal.shape}, "
-                                   f"its states' palettes {labs[i].shape}")
-        theme_labs[i] = srgb_to_lab(np.clip(pal, 0.0, 1.0))
-        # Nodes of one category share their states' adapted palettes (the same array): E_D once for them.
+        # Nodes of one category share their states' adapted palettes (the same array): their CIELAB and
+        # E_D once for them.
         key = (keys[i], id(theme_palettes[i]))
-        if key not in adapted_data:
-            adapted_data[key] = model.data_energy(categories[i], theme_labs[i])
+        if key not in adapted_labs:
+            pal = np.asarray(pal, dtype=np.float64)
+            if pal.shape != labs[i].shape or not np.all(np.isfinite(pal)):
+                raise SchemeModelError(f"the theme palettes of node {i} are of shape {pal.shape}, "
+                                       f"its states' palettes {labs[i].shape}")
+            adapted_labs[key] = srgb_to_lab(np.clip(pal, 0.0, 1.0))
+            adapted_data[key] = model.data_energy(categories[i], adapted_labs[key])
+        theme_labs[i] = adapted_labs[key]
         data[i] = adapted_data[key]
-    theme_terms = [np.zeros(len(ids[i])) if theme_rgb is None
-                   else model.theme_distance(theme_rgb, theme_labs[i]) / model.theme_scale
-                   for i in range(len(categories))]
+    theme_terms, distances = [], {}
+    for i in range(len(categories)):
+        if theme_rgb is None:
+            theme_terms.append(np.zeros(len(ids[i])))
+            continue
+        if id(theme_labs[i]) not in distances:  # once per array of palettes (shared as above)
+            distances[id(theme_labs[i])] = model.theme_distance(theme_rgb, theme_labs[i]) / model.theme_scale
+        theme_terms.append(distances[id(theme_labs[i])])
     unary = [d + gamma * t for d, t in zip(data, theme_terms)]
 
     edges, pair_terms = [], []
