@@ -178,28 +178,11 @@ def image_stats(image) -> recolour.TextureStats:
     if key not in _stats_memo:
         pixels = np.empty(len(image.pixels), dtype=np.float32)
         image.pixels.foreach_get(pixels)
-        rgb = pixels.reshape(-1, image.channels)[:, :3]
+        rgb = pixels.reshape(-1, image.channels)[:, :3].astype(np.float64)
         # Byte images hold their file's sRGB codes; float images are linear already.
-        linear = rgb.astype(np.float64) if image.is_float else _byte_srgb_to_linear(rgb)
+        linear = rgb if image.is_float else recolour.srgb_to_linear(rgb)
         _stats_memo[key] = recolour.TextureStats.of_linear_pixels(linear)
     return _stats_memo[key]
-
-
-def _byte_srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
-    """recolour.srgb_to_linear of a byte image's pixels (float32), converted once per distinct value.
-
-    A byte image has at most 256 values, so the power is taken 256 times, not once per pixel; each
-    pixel gets exactly what the formula gives its value. Pixels that are no byte code's one value
-    (not expected) take the formula directly.
-    """
-    if not np.isfinite(rgb).all():
-        return recolour.srgb_to_linear(rgb.astype(np.float64))
-    codes = np.rint(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.intp)
-    values = np.zeros(256, dtype=np.float32)
-    values[codes] = rgb
-    if not np.array_equal(values[codes], rgb):
-        return recolour.srgb_to_linear(rgb.astype(np.float64))
-    return recolour.srgb_to_linear(values.astype(np.float64))[codes]
 
 
 def _recolour(nodes, links, color_out, tint, stats):
