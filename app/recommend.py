@@ -23,7 +23,7 @@ from ..core.errors import ColorizerError
 from ..core.palette import parse_theme, to_hex
 from . import result
 from . import writing
-from .colorize import plan_notices, write_plans
+from .colorize import plan_notices
 from .options import Options, theme_rgb
 from .result import Notice, Result
 
@@ -169,12 +169,18 @@ def _left_out_text(left_out, surface_plans) -> str:
 
 
 def _write(pairs, surface_plans) -> dict:
-    """Check every swatch of the furniture and the surfaces, then write them all."""
-    writing.check_swatches([p.swatch for p in surface_plans if p.swatch is not None])
-    reports = write_plans(pairs)  # checks the furniture's swatches before writing any
-    if surface_plans:
-        objects = sorted({obj for p in surface_plans for obj, _ in p.slots}, key=lambda o: o.name)
-        with writing.writing(objects):
+    """Check every swatch of the furniture and the surfaces, then write them all.
+
+    One write phase for both (app/colorize.write_plans' for the furniture, with the surfaces), so the
+    unused swatch materials are purged once, after everything is written.
+    """
+    writing.check_swatches([p.swatch for p in surface_plans if p.swatch is not None]
+                           + writing.swatches_of([plan for _, plan in pairs]))
+    furniture = [obj for obj, _ in pairs]
+    surfaces = sorted({obj for p in surface_plans for obj, _ in p.slots}, key=lambda o: o.name)
+    with writing.writing(furniture + [obj for obj in surfaces if obj not in furniture]):
+        reports = {obj.name: colorization.write_plan(obj, plan) for obj, plan in pairs}
+        if surface_plans:
             scheme.write_surfaces(surface_plans)
     return reports
 

@@ -54,14 +54,14 @@ def _load_image(path):
     path = Path(path)
     if not path.is_file():
         raise ColorizerError(f"The texture library is missing the swatch image {path.name} (in {path.parent})")
-    known = {image.as_pointer() for image in bpy.data.images}
+    count = len(bpy.data.images)  # load() gives the image already loaded, else one more: was it made here
     try:
         image = bpy.data.images.load(str(path), check_existing=True)
     except RuntimeError:
         raise ColorizerError(f"The swatch image {path.name} of the texture library cannot be read") from None
     width, height = image.size  # reading the size loads the pixels
     if not (width and height):
-        if image.as_pointer() not in known and image.users == 0:
+        if len(bpy.data.images) > count and image.users == 0:
             bpy.data.images.remove(image)
         raise ColorizerError(f"The swatch image {path.name} of the texture library cannot be read (in {path.parent})")
     return image
