@@ -209,6 +209,7 @@ class SceneProblem:
     db: object = None     # with model and areas: E_C of the samples on the room's adapted palettes
     model: object = None
     areas: tuple = ()     # per node, the object's surface area (room_weights)
+    library: object = None  # the texture library whose gamuts bound the natural parts (adapter_of)
 
     def room_terms(self, configs) -> list:
         """[(E_D, E_C)] of configurations on the palettes the room will be written with (room_adapted's).
@@ -230,7 +231,7 @@ class SceneProblem:
             e_c = sum(float(sp.theme[i][int(config[i])]) for i in kept)
             if free:
                 objs = [self.db.image_objects[described[i][1]] for i in free]
-                pals = adapter_of(self.db).room_palettes(objs, [self.areas[i] for i in free], self.theme,
+                pals = adapter_of(self.db, self.library).room_palettes(objs, [self.areas[i] for i in free], self.theme,
                                                          self.theme_strength)
                 lab = srgb_to_lab(np.clip(np.stack(pals), 0.0, 1.0))
                 e_c += float(self.model.theme_distance(np.asarray(self.theme), lab).sum() / self.model.theme_scale)
@@ -328,7 +329,7 @@ def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: 
             core_locks[index[name]] = value
     theme_palettes = None
     if strength > 0:
-        adapter = adapter_of(db)
+        adapter = adapter_of(db, library)
         by_cat = {}
         theme_palettes = []
         for i, node in enumerate(nodes):
@@ -348,7 +349,7 @@ def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: 
         raise ColorizerError(f"Cannot build the scheme problem: {exc}") from None
     areas = room_weights(nodes, objects) if strength > 0 else ()
     return SceneProblem(tuple(nodes), sp, core_locks, tuple(tuple(float(v) for v in c) for c in theme_rgb),
-                        strength, db if strength > 0 else None, model if strength > 0 else None, areas)
+                        strength, db if strength > 0 else None, model if strength > 0 else None, areas, library)
 
 
 def room_weights(nodes, objects=None) -> tuple:
@@ -372,7 +373,7 @@ def room_weights(nodes, objects=None) -> tuple:
     return tuple(out)
 
 
-def room_adapted(sample, nodes, objects, db, keep=()) -> dict:
+def room_adapted(sample, nodes, objects, db, keep=(), library=None) -> dict:
     """{node name: image object as the sample writes it}: the objects not kept adapted together toward
     the sample's theme (theme_adapt.assign_room); strength 0 or no theme: as stored."""
     theme = sample.get("theme")
@@ -390,7 +391,7 @@ def room_adapted(sample, nodes, objects, db, keep=()) -> dict:
     if strength == 0 or theme is None or not objs:
         return {node.name: o for node, o in zip(names, objs)}
     weights = room_weights(names, objects)
-    adapted = adapter_of(db).room(objs, weights, check_theme(theme), strength)
+    adapted = adapter_of(db, library).room(objs, weights, check_theme(theme), strength)
     return {node.name: o for node, o in zip(names, adapted)}
 
 
@@ -404,22 +405,31 @@ def check_strength(value) -> float:
 _adapters: dict = {}
 
 
-def adapter_of(db) -> theme_adapt.Adapter:
-    """One theme adapter (layouts of the image objects) per loaded database."""
-    found = _adapters.get(id(db))
-    if found is None or found[0] is not db:
+def adapter_of(db, library=None) -> theme_adapt.Adapter:
+    """One theme adapter (layouts of the image objects) per loaded database and texture library.
+
+    The library's natural gamuts let natural parts move toward the theme inside
+    them (theme_adapt.natural_shifts); None: the bundled library's.
+    """
+    if library is None:
+        from .library import get_library
+
+        library = get_library()
+    key = (id(db), id(library))
+    found = _adapters.get(key)
+    if found is None or found[0] is not db or found[1] is not library:
         _adapters.clear()
-        found = (db, theme_adapt.Adapter())
-        _adapters[id(db)] = found
-    return found[1]
+        found = (db, library, theme_adapt.Adapter(gamut_of=library.gamut))
+        _adapters[key] = found
+    return found[2]
 
 
-def adapted_image_object(image_object, db, theme, strength: float):
+def adapted_image_object(image_object, db, theme, strength: float, library=None):
     """The image object as the sample writes it: adapted toward the theme (strength 0: as stored)."""
     strength = check_strength(strength)
     if strength == 0 or theme is None:
         return image_object
-    return adapter_of(db).image_object(image_object, check_theme(theme), strength)
+    return adapter_of(db, library).image_object(image_object, check_theme(theme), strength)
 
 
 # --- applying one sample ------------------------------------------------------------------------
@@ -437,7 +447,7 @@ def plan_sample(sample, nodes, objects, db, library, settings=None, *, keep=None
     if settings is not None:
         options = {"randomize": settings.randomize, "seed": settings.seed, "space": settings.color_space}
     choice = sample["choice"]
-    adapted = room_adapted(sample, nodes, objects, db, keep)
+    adapted = room_adapted(sample, nodes, objects, db, keep, library)
     out = []
     for node in nodes:
         ident = choice.get(node.name)

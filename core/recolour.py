@@ -194,11 +194,15 @@ class Gamut:
         self.centre = lab.mean(axis=0)
         self.low, self.high = lab.min(axis=0), lab.max(axis=0)
         self._hull = None
+        # Half-spaces n . x + d <= 0 of the same set: the box's six sides until the hull replaces them.
+        eye = np.eye(3)
+        self._planes = np.concatenate([np.hstack([eye, -self.high[:, None]]), np.hstack([-eye, self.low[:, None]])])
         if len(lab) >= 5:
-            from scipy.spatial import Delaunay, QhullError
+            from scipy.spatial import ConvexHull, Delaunay, QhullError
 
             try:
                 self._hull = Delaunay(lab)
+                self._planes = ConvexHull(lab).equations
             except QhullError:
                 self._hull = None
 
@@ -223,6 +227,25 @@ class Gamut:
             k = int(np.argmin(inside)) if not inside.all() else len(t)
             lo, hi = (lo if k == 0 else t[k - 1]), (hi if k == len(t) else t[k])
         return start + lo * (end - start)
+
+    def reach(self, starts, ends) -> np.ndarray:
+        """For many segments at once ((N, 3) CIELAB each), how far along from start to end (0..1) the
+        gamut reaches: the exact exit through the hull's faces, where toward() bisects one segment.
+        A start outside the gamut reaches 0."""
+        starts, ends = np.asarray(starts, dtype=np.float64), np.asarray(ends, dtype=np.float64)
+        normals, offsets = self._planes[:, :3], self._planes[:, 3]
+        room = -(starts @ normals.T + offsets)            # (N, F) >= 0 inside
+        going = (ends - starts) @ normals.T               # (N, F) > 0: heading out through that face
+        with np.errstate(divide="ignore", invalid="ignore"):
+            exits = np.where(going > 1e-12, room / going, np.inf)
+        t = np.minimum(exits.min(axis=1, initial=np.inf), 1.0)
+        return np.where(room.min(axis=1) < -1e-7, 0.0, np.clip(t, 0.0, 1.0))
+
+    def clamp_many(self, lab) -> np.ndarray:
+        """clamp_lab of many points (N, 3) at once, by reach."""
+        lab = np.asarray(lab, dtype=np.float64).reshape(-1, 3)
+        centre = np.broadcast_to(self.centre, lab.shape)
+        return centre + self.reach(centre, lab)[:, None] * (lab - centre)
 
     def clamp_lab(self, lab) -> np.ndarray:
         """The point itself when inside; else where the line from it to the gamut's centre enters the gamut."""

@@ -10,7 +10,8 @@ recolourable parts (fabric, leather, paint, plastic, carpet, wallpaper) as
 the editable palette:
 
 1. Sources: every recolourable part's main colour (its palette's largest
-   bin), in CIELAB. Natural parts (wood, stone, metal, ...) stay as they are.
+   bin), in CIELAB. Natural parts (wood, stone, metal, ...) move apart from
+   them, and only inside their category's gamut (see 5).
 2. Assignment: each source takes a theme colour, one-to-one while there are
    no more sources than theme colours, by least total cost
    |dL| + AB_WEIGHT * |d(a, b)| among the maps that keep the sources'
@@ -24,13 +25,20 @@ the editable palette:
    (a, b) shift and through one monotone piecewise-linear lightness curve
    through (0, 0), the (source L, target L) points and (100, 100), so the
    lightness order of all recoloured colours of the object is kept.
+5. Natural parts (natural_shifts, with the texture library's gamuts): each
+   one's colours move together toward the theme colour its main colour can
+   come nearest to, by NATURAL_SHARE of the strength, and never past the
+   edge of its category's gamut (the colours its real swatches come in): a
+   dark theme gets a dark wood, never a teal one.
 
 A recommended room's objects are adapted together (assign_room): step 2's
 theme colours are then given over the whole room, its largest recolourable
 part groups one-to-one in lightness order as Retexture by Theme gives them
 (the five largest, then the next five),
 so its few large pieces spread over the theme instead of each taking the
-theme colour nearest it; steps 3 and 4 are the same per object.
+theme colour nearest it; a large natural part takes one of those colours
+too, the one it can come nearest to (room_assignment); steps 3 to 5 are the
+same per object.
 
 Strength 0 returns the image object unchanged (the paper's pure retrieval);
 strength 1 puts each source exactly on its (re-sorted) theme colour. Pure
@@ -42,7 +50,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -59,6 +67,10 @@ AB_WEIGHT = 0.5
 DEFAULT_STRENGTH = 1.0  # chosen by `make eval-theme` (README, Theme strength): the strongest measured strength more natural than Retexture by Theme
 # How much more E_C weighs at strength 1 than at 0 (linearly between): see theme_gamma.
 THEME_WEIGHT = 4.0
+# How far, as a share of the strength, a natural part moves toward its theme colour inside its
+# category's gamut (natural_shifts). Chosen by `dev.eval.theme --tuning` (themes that are no test
+# theme): 0, 0.5 and 1 gave own 132.9, 123.7, 129.0 and plausibility -94.7, -95.7, -98.2.
+NATURAL_SHARE = 0.5
 # Spacing that keeps equal source lightnesses distinct points of the curve.
 _EPS = 1e-6
 
@@ -167,6 +179,12 @@ class Layout:
     parts: tuple
     sources: np.ndarray
     entry_part: np.ndarray
+    # The natural parts (wood, stone, metal, ...): part indices, their main colours (Q, 3) CIELAB and
+    # material categories, and for each object-palette entry the natural part it belongs to (-1: none).
+    natural: tuple = ()
+    natural_sources: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    natural_categories: tuple = ()
+    entry_natural: np.ndarray = field(default_factory=lambda: np.full(PALETTE_SIZE, -1, dtype=np.int64))
 
 
 def part_category(part) -> str | None:
@@ -184,21 +202,29 @@ def part_category(part) -> str | None:
 
 
 def layout(image_object) -> Layout:
-    parts = tuple(k for k, p in enumerate(image_object.parts) if is_recolourable(part_category(p)))
-    sources = (srgb_to_lab(np.stack([image_object.parts[k].palette.colors[0] for k in parts]))
-               if parts else np.zeros((0, 3)))
+    categories = [part_category(p) for p in image_object.parts]
+    parts = tuple(k for k, c in enumerate(categories) if is_recolourable(c))
+    natural = tuple(k for k, c in enumerate(categories) if c is not None and not is_recolourable(c))
+
+    def main_colours(indices):
+        return (srgb_to_lab(np.stack([image_object.parts[k].palette.colors[0] for k in indices]))
+                if indices else np.zeros((0, 3)))
+
     entry_part = np.full(PALETTE_SIZE, -1, dtype=np.int64)
-    if parts:
+    entry_natural = np.full(PALETTE_SIZE, -1, dtype=np.int64)
+    if parts or natural:
         # Each object-palette entry belongs to the part with the nearest palette colour.
         entries = srgb_to_lab(image_object.palette.colors)
         colours, owner = [], []
         for k, p in enumerate(image_object.parts):
             colours.append(srgb_to_lab(p.palette.colors))
-            owner += [parts.index(k) if k in parts else -1] * len(p.palette.colors)
-        colours = np.concatenate(colours)
-        nearest = np.linalg.norm(entries[:, None] - colours[None], axis=-1).argmin(axis=1)
-        entry_part = np.asarray(owner, dtype=np.int64)[nearest]
-    return Layout(parts, sources, entry_part)
+            owner += [k] * len(p.palette.colors)
+        nearest = np.asarray(owner)[np.linalg.norm(entries[:, None] - np.concatenate(colours)[None],
+                                                   axis=-1).argmin(axis=1)]
+        entry_part = np.array([parts.index(k) if k in parts else -1 for k in nearest], dtype=np.int64)
+        entry_natural = np.array([natural.index(k) if k in natural else -1 for k in nearest], dtype=np.int64)
+    return Layout(parts, main_colours(parts), entry_part, natural, main_colours(natural),
+                  tuple(categories[k] for k in natural), entry_natural)
 
 
 _INJECTIONS: dict = {}
@@ -300,42 +326,113 @@ def _transfer_of(lay: Layout, theme, strength: float, picked) -> Transfer:
     return transfer_to(lay.sources, picked, strength)
 
 
-def adapt_palette(image_object, theme, strength: float, lay: Layout | None = None, picked=None) -> np.ndarray:
+def natural_shifts(sources, categories, theme_lab, strength: float, gamut_of, picked=None) -> np.ndarray:
+    """The CIELAB shift (Q, 3) of each natural part: toward the theme colour it can come nearest to.
+
+    A natural part cannot take any colour, but its category comes in a range
+    of them (core/recolour.Gamut: a pale or a dark wood, a grey or a warm
+    stone). Its main colour moves straight toward each theme colour as far as
+    the category's gamut reaches; it goes to the one it gets nearest, moved by
+    `strength` and never past the gamut's edge. So oak never turns teal, but a
+    dark theme gets a dark wood and a pale one a pale wood; the swatch written
+    is the real one of its category nearest the moved colour. A main colour
+    outside its gamut (an odd swatch) stays where it is. gamut_of(category):
+    the Gamut, None for a category nothing bounds (it stays as it is).
+    picked: (Q, 3) CIELAB, the colour each part goes toward (room_assignment's)
+    instead of the one it gets nearest to.
+    """
+    sources = np.asarray(sources, dtype=np.float64).reshape(-1, 3)
+    shifts = np.zeros_like(sources)
+    if strength == 0 or gamut_of is None or not len(sources):
+        return shifts
+    categories = np.asarray(categories, dtype=object)
+    n = len(theme_lab)
+    for category in sorted(set(categories.tolist())):
+        gamut = gamut_of(category)
+        if gamut is None:
+            continue
+        rows = np.flatnonzero(categories == category)
+        src = sources[rows]
+        if picked is not None:
+            goal = np.asarray(picked, dtype=np.float64).reshape(-1, 3)[rows]
+            along = np.minimum(gamut.reach(src, goal), NATURAL_SHARE * strength)
+            shifts[rows] = along[:, None] * (goal - src)
+            continue
+        toward = theme_lab[None] - src[:, None]                                   # (R, 5, 3)
+        reach = gamut.reach(np.repeat(src, n, axis=0), np.tile(theme_lab, (len(rows), 1))).reshape(len(rows), n)
+        gap = np.linalg.norm(src[:, None] + reach[..., None] * toward - theme_lab[None], axis=-1)
+        best = gap.argmin(axis=1)                                                 # the first of equals
+        along = np.minimum(reach[np.arange(len(rows)), best], NATURAL_SHARE * strength)
+        shifts[rows] = along[:, None] * toward[np.arange(len(rows)), best]
+    return shifts
+
+
+def _natural_shifts_of(lay: Layout, theme, strength: float, gamut_of, natural_picked=None) -> np.ndarray | None:
+    """natural_shifts of a layout's natural parts; None when none moves."""
+    if not lay.natural or gamut_of is None or strength == 0:
+        return None
+    shifts = natural_shifts(lay.natural_sources, lay.natural_categories, theme_lab(theme), strength, gamut_of,
+                            natural_picked)
+    return shifts if np.any(shifts != 0) else None
+
+
+def adapt_palette(image_object, theme, strength: float, lay: Layout | None = None, picked=None,
+                  gamut_of=None, natural_picked=None) -> np.ndarray:
     """The (5, 3) sRGB object palette the adapted image object will have (what E_D and E_C should see).
 
     picked: (P, 3) CIELAB, the theme colour each recolourable part goes to
     (assign_room's); None: the object's own one-to-one assignment (assign).
+    gamut_of: category -> core.recolour.Gamut, which lets natural parts move
+    (natural_shifts); None: they keep their colours. natural_picked: (Q, 3)
+    CIELAB, the colour each natural part moves toward (room_assignment's);
+    None: the one it can come nearest to.
     """
     strength = check_strength(strength)
     lay = lay if lay is not None else layout(image_object)
     colors = np.asarray(image_object.palette.colors, dtype=np.float64)
-    if strength == 0 or not lay.parts:
+    shifts = _natural_shifts_of(lay, theme, strength, gamut_of, natural_picked)
+    if strength == 0 or (not lay.parts and shifts is None):
         return colors.copy()
-    t = _transfer_of(lay, theme, strength, picked)
-    out = lab_to_srgb(t.apply(srgb_to_lab(colors), lay.entry_part))
-    natural = lay.entry_part < 0
-    out[natural] = colors[natural]  # exactly as stored
+    moved = srgb_to_lab(colors)
+    changed = np.zeros(len(colors), dtype=bool)
+    if lay.parts:
+        moved = _transfer_of(lay, theme, strength, picked).apply(moved, lay.entry_part)
+        changed |= lay.entry_part >= 0
+    if shifts is not None:
+        mine = lay.entry_natural >= 0
+        moved[mine] += shifts[lay.entry_natural[mine]]
+        changed |= mine & np.any(shifts[np.clip(lay.entry_natural, 0, None)] != 0, axis=1)
+    out = colors.copy()  # what is not moved exactly as stored
+    out[changed] = lab_to_srgb(moved[changed])
     return out
 
 
-def adapt_image_object(image_object, theme, strength: float, lay: Layout | None = None, picked=None):
-    """The image object with its recolourable parts' palettes and its palette moved toward the theme.
+def adapt_image_object(image_object, theme, strength: float, lay: Layout | None = None, picked=None,
+                       gamut_of=None, natural_picked=None):
+    """The image object with its parts' palettes and its palette moved toward the theme.
 
-    Strength 0 (or nothing recolourable) gives back the very same object.
-    picked: as adapt_palette's.
+    Strength 0 (or nothing that moves) gives back the very same object.
+    picked, gamut_of, natural_picked: as adapt_palette's.
     """
     strength = check_strength(strength)
     lay = lay if lay is not None else layout(image_object)
-    if strength == 0 or not lay.parts:
+    shifts = _natural_shifts_of(lay, theme, strength, gamut_of, natural_picked)
+    if strength == 0 or (not lay.parts and shifts is None):
         return image_object
-    t = _transfer_of(lay, theme, strength, picked)
     parts = list(image_object.parts)
-    for s, k in enumerate(lay.parts):
-        p = parts[k]
-        lab = srgb_to_lab(np.asarray(p.palette.colors, dtype=np.float64))
-        colors = lab_to_srgb(t.apply(lab, np.full(len(lab), s, dtype=np.int64)))
-        parts[k] = replace(p, palette=Palette(colors, np.asarray(p.palette.weights).copy()))
-    palette = Palette(adapt_palette(image_object, theme, strength, lay, picked),
+    if lay.parts:
+        t = _transfer_of(lay, theme, strength, picked)
+        for s, k in enumerate(lay.parts):
+            p = parts[k]
+            lab = srgb_to_lab(np.asarray(p.palette.colors, dtype=np.float64))
+            colors = lab_to_srgb(t.apply(lab, np.full(len(lab), s, dtype=np.int64)))
+            parts[k] = replace(p, palette=Palette(colors, np.asarray(p.palette.weights).copy()))
+    for q, k in enumerate(lay.natural if shifts is not None else ()):
+        if np.any(shifts[q] != 0):
+            p = parts[k]
+            colors = lab_to_srgb(srgb_to_lab(np.asarray(p.palette.colors, dtype=np.float64)) + shifts[q])
+            parts[k] = replace(p, palette=Palette(colors, np.asarray(p.palette.weights).copy()))
+    palette = Palette(adapt_palette(image_object, theme, strength, lay, picked, gamut_of, natural_picked),
                       np.asarray(image_object.palette.weights).copy())
     return replace(image_object, parts=tuple(parts), palette=palette)
 
@@ -389,7 +486,8 @@ class Adapter:
     adapt_palette one by one).
     """
 
-    def __init__(self):
+    def __init__(self, gamut_of=None):
+        self.gamut_of = gamut_of  # category -> core.recolour.Gamut: natural parts move too (natural_shifts)
         self._layouts: dict = {}
         self._batches: dict = {}
         self._room: dict = {}
@@ -418,9 +516,20 @@ class Adapter:
                 sources = np.stack([self.layout(image_objects[r]).sources for r in rows])
                 entry = np.stack([self.layout(image_objects[r]).entry_part for r in rows])
                 batches.append((rows, sources, entry))
+            # The natural parts of all the objects, numbered together; per entry, which one it belongs to.
+            natural_sources, natural_categories = [np.zeros((0, 3))], []
+            entry_natural = np.full(colors.shape[:2], -1, dtype=np.int64)
+            for n, obj in enumerate(image_objects):
+                lay = self.layout(obj)
+                if lay.natural:
+                    first = len(natural_categories)
+                    natural_sources.append(lay.natural_sources)
+                    natural_categories += list(lay.natural_categories)
+                    entry_natural[n] = np.where(lay.entry_natural >= 0, lay.entry_natural + first, -1)
+            natural = (np.concatenate(natural_sources), tuple(natural_categories), entry_natural)
             if len(self._batches) >= 64:
                 self._batches.pop(next(iter(self._batches)))
-            found = (tuple(image_objects), colors, srgb_to_lab(colors), batches)
+            found = (tuple(image_objects), colors, srgb_to_lab(colors), batches, natural)
             self._batches[key] = found
         return found[1:]
 
@@ -429,48 +538,56 @@ class Adapter:
         image_objects = list(image_objects)
         if not image_objects:
             return np.zeros((0, PALETTE_SIZE, 3))
-        colors, lab, batches = self._batch(image_objects)
+        colors, lab, batches, (natural_sources, natural_categories, entry_natural) = self._batch(image_objects)
         out = colors.copy()
         if strength == 0:
             return out
         tl = theme_lab(theme)
+        moved = lab.copy()
+        changed = np.zeros(colors.shape[:2], dtype=bool)
         for rows, sources, entry in batches:
             shift, cx, cy, offset = transfer_many(sources, tl, strength)
-            moved = lab[rows].copy()
+            block = moved[rows]
             mask = entry >= 0
-            query = np.clip(moved[:, :, 0], 0.0, 100.0) + np.take_along_axis(offset, np.clip(entry, 0, None), axis=1)
+            query = np.clip(block[:, :, 0], 0.0, 100.0) + np.take_along_axis(offset, np.clip(entry, 0, None), axis=1)
             new_l = _interp_rows(query, cx, cy)
             shift_e = np.take_along_axis(shift, np.clip(entry, 0, None)[:, :, None], axis=1)
-            moved[:, :, 0] = np.where(mask, new_l, moved[:, :, 0])
-            moved[:, :, 1:] += np.where(mask[:, :, None], shift_e, 0.0)
-            block = colors[rows]
-            block[mask] = lab_to_srgb(moved[mask])  # only the recoloured entries; the rest as stored
-            out[rows] = block
+            block[:, :, 0] = np.where(mask, new_l, block[:, :, 0])
+            block[:, :, 1:] += np.where(mask[:, :, None], shift_e, 0.0)
+            moved[rows] = block
+            changed[rows] |= mask
+        if self.gamut_of is not None and natural_categories:
+            shifts = natural_shifts(natural_sources, natural_categories, tl, strength, self.gamut_of)
+            mine = entry_natural >= 0
+            moved[mine] += shifts[entry_natural[mine]]
+            changed |= mine & np.any(shifts[np.clip(entry_natural, 0, None)] != 0, axis=2)
+        out[changed] = lab_to_srgb(moved[changed])  # only the moved entries; the rest as stored
         return out
 
     def image_object(self, image_object, theme, strength: float, picked=None):
-        return adapt_image_object(image_object, theme, strength, self.layout(image_object), picked)
+        return adapt_image_object(image_object, theme, strength, self.layout(image_object), picked, self.gamut_of)
 
     def room(self, image_objects, weights, theme, strength: float) -> list:
         """The image objects of a room adapted together: assign_room's colours, then each adapted to them."""
         lays = [self.layout(o) for o in image_objects]
-        picked = assign_room(image_objects, weights, theme, lays)
-        return [adapt_image_object(o, theme, strength, lay, p) for o, lay, p in zip(image_objects, lays, picked)]
+        picked = room_assignment(image_objects, weights, theme, lays, self.gamut_of)
+        return [adapt_image_object(o, theme, strength, lay, p, self.gamut_of, q)
+                for o, lay, (p, q) in zip(image_objects, lays, picked)]
 
     def room_palettes(self, image_objects, weights, theme, strength: float) -> list:
         """The (5, 3) sRGB palettes room() gives the image objects (what E_D and E_C of the room should see)."""
         lays = [self.layout(o) for o in image_objects]
-        picked = assign_room(image_objects, weights, theme, lays)
+        picked = room_assignment(image_objects, weights, theme, lays, self.gamut_of)
         theme_key = np.asarray(theme, dtype=np.float64).tobytes()
         out = []
-        for o, lay, p in zip(image_objects, lays, picked):
+        for o, lay, (p, q) in zip(image_objects, lays, picked):
             # The samples of one recommendation share most objects and their colours: adapted once each.
-            key = (o.id, float(strength), theme_key, np.asarray(p).tobytes())
+            key = (o.id, float(strength), theme_key, np.asarray(p).tobytes(), np.asarray(q).tobytes())
             found = self._room.get(key)
             if found is None or found[0] is not o:
                 if len(self._room) >= 4096:
                     self._room.clear()
-                found = (o, adapt_palette(o, theme, strength, lay, p))
+                found = (o, adapt_palette(o, theme, strength, lay, p, self.gamut_of, q))
                 self._room[key] = found
             out.append(found[1])
         return out
@@ -480,44 +597,76 @@ class Adapter:
 
 
 def assign_room(image_objects, weights, theme, layouts=None) -> list:
-    """The theme colour (CIELAB) each recolourable part of a room's image objects goes to, per object (P, 3).
+    """The theme colour (CIELAB) each recolourable part of a room's image objects goes to, per object (P, 3):
+    room_assignment's without the natural parts."""
+    return [picked for picked, _ in room_assignment(image_objects, weights, theme, layouts)]
+
+
+def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) -> list:
+    """Per object, the theme colours (CIELAB) its recolourable parts (P, 3) and natural parts (Q, 3) go to.
 
     Retexture by Theme's rule over the whole room rather than per object: the
-    room's recolourable part groups (an image object's part; an image object
-    chosen for several objects, the chairs of a dining room, is one group),
-    weighted by weights[i] (the object's surface area) times the part's
-    share of its object, the largest PALETTE_SIZE take distinct theme colours
-    by least total cost among the maps that keep their lightness order (as
-    assign does within one object), the next PALETTE_SIZE likewise, every
-    other the colour of least cost.
-    So a room's few large pieces spread over the theme instead of each
-    landing on the theme colour nearest it.
+    room's part groups (an image object's part; an image object chosen for
+    several objects, the chairs of a dining room, is one group), weighted by
+    weights[i] (the object's surface area) times the part's share of its
+    object, the largest PALETTE_SIZE take distinct theme colours by least
+    total cost among the maps that keep their lightness order (as assign
+    does within one object), the next PALETTE_SIZE likewise, every other the
+    colour of least cost. So a room's few large pieces spread over the theme
+    instead of each landing on the theme colour nearest it.
+
+    A recolourable part's cost is |dL| + AB_WEIGHT |d(a, b)| to the colour. A
+    natural part takes part only with gamut_of (category -> Gamut) and where
+    its category has a gamut: its cost is how far from the colour it stays
+    when moved toward it as far as the gamut reaches (natural_shifts), so a
+    large wooden piece takes the theme colour a wood can come near, and the
+    others are left to the parts that can take any colour. Without gamut_of
+    (or a gamut) a natural part keeps its own colour: (Q, 3) of its sources.
     """
     tl = theme_lab(theme)
     layouts = [layout(o) for o in image_objects] if layouts is None else list(layouts)
-    keys, sources, weight, index = [], [], [], {}
+    keys, sources, weight, cost, index = [], [], [], [], {}
+
+    def add(key, source, w, row):
+        if key not in index:
+            index[key] = len(keys)
+            keys.append(key)
+            sources.append(source)
+            weight.append(0.0)
+            cost.append(row)
+        weight[index[key]] += w
+
     for obj, w, lay in zip(image_objects, weights, layouts):
+        def share(k):
+            return max(float(w), 0.0) * max(float(getattr(obj.parts[k], "area", 1.0) or 0.0), 0.0)
+
         for s, k in enumerate(lay.parts):
-            key = (obj.id, s)
-            share = max(float(getattr(obj.parts[k], "area", 1.0) or 0.0), 0.0)
-            if key not in index:
-                index[key] = len(keys)
-                keys.append(key)
-                sources.append(lay.sources[s])
-                weight.append(0.0)
-            weight[index[key]] += max(float(w), 0.0) * share
-    if not keys:
-        return [np.zeros((0, 3)) for _ in layouts]
-    sources = np.asarray(sources, dtype=np.float64)
-    cost = (np.abs(sources[:, None, 0] - tl[None, :, 0])
-            + AB_WEIGHT * np.linalg.norm(sources[:, None, 1:] - tl[None, :, 1:], axis=-1))
-    assigned = cost.argmin(axis=1)
-    ranked = sorted(range(len(keys)), key=lambda i: (-weight[i], i))
-    for tier in range(0, min(len(ranked), 2 * len(tl)), len(tl)):
-        largest = ranked[tier:tier + len(tl)]
-        assigned[largest] = _best_maps(cost[largest][None], sources[largest, 0][None], tl[:, 0])[0]
-    return [tl[assigned[[index[(obj.id, s)] for s in range(len(lay.parts))]]] if lay.parts else np.zeros((0, 3))
-            for obj, lay in zip(image_objects, layouts)]
+            src = lay.sources[s]
+            add((obj.id, "r", s), src, share(k),
+                np.abs(src[0] - tl[:, 0]) + AB_WEIGHT * np.linalg.norm(src[1:] - tl[:, 1:], axis=-1))
+        for q, k in enumerate(lay.natural):
+            gamut = gamut_of(lay.natural_categories[q]) if gamut_of is not None else None
+            if gamut is None:
+                continue
+            src = lay.natural_sources[q]
+            reach = gamut.reach(np.tile(src, (len(tl), 1)), tl)
+            add((obj.id, "n", q), src, share(k), np.linalg.norm(src + reach[:, None] * (tl - src) - tl, axis=-1))
+    assigned = np.zeros(0, dtype=np.int64)
+    if keys:
+        sources, cost = np.asarray(sources, dtype=np.float64), np.asarray(cost, dtype=np.float64)
+        assigned = cost.argmin(axis=1)
+        ranked = sorted(range(len(keys)), key=lambda i: (-weight[i], i))
+        for tier in range(0, min(len(ranked), 2 * len(tl)), len(tl)):
+            largest = ranked[tier:tier + len(tl)]
+            assigned[largest] = _best_maps(cost[largest][None], sources[largest, 0][None], tl[:, 0])[0]
+    out = []
+    for obj, lay in zip(image_objects, layouts):
+        picked = (tl[assigned[[index[(obj.id, "r", s)] for s in range(len(lay.parts))]]]
+                  if lay.parts else np.zeros((0, 3)))
+        natural = np.array([tl[assigned[index[(obj.id, "n", q)]]] if (obj.id, "n", q) in index
+                            else lay.natural_sources[q] for q in range(len(lay.natural))]).reshape(-1, 3)
+        out.append((picked, natural))
+    return out
 
 
 # ---------------------------------------------------------------- walls and floors

@@ -286,3 +286,122 @@ def test_a_room_spreads_the_theme_over_its_largest_part_groups(db):
         assert all(a is o for a, o in zip(adapter.room(objs, weights, theme, 0.0), objs))
     with pytest.raises(ta.ThemeAdaptError):
         ta.adapt_palette(objs[0], THEMES[0], 0.5, picked=np.zeros((9, 3)))
+
+
+# --- natural parts: toward the theme, inside their category's gamut ---------------------------------
+
+@pytest.fixture(scope="module")
+def lib():
+    from furniture_colorizer.core.textures import TextureLibrary
+
+    return TextureLibrary.load(ROOT / "database" / "textures")
+
+
+def with_natural(db, category=None):
+    return [o for o in sorted(db.image_objects.values(), key=lambda o: o.id)
+            if (category is None or o.category == category) and ta.layout(o).natural]
+
+
+def test_the_gamut_reach_is_the_exact_exit_of_the_bisection(lib):
+    rng = np.random.default_rng(3)
+    for category in ("wood", "metal", "stone"):
+        gamut = lib.gamut(category)
+        ends = rng.uniform([0, -80, -80], [100, 80, 80], (60, 3))
+        starts = np.broadcast_to(gamut.centre, ends.shape)
+        t = gamut.reach(starts, ends)
+        for start, end, along in zip(starts, ends, t):
+            bisected = np.linalg.norm(gamut.toward(start, end) - start) / np.linalg.norm(end - start)
+            assert abs(along - bisected) < 1e-3
+        # A start outside the gamut reaches nothing; the clamped points are inside.
+        outside = np.array([[50.0, -70.0, -70.0]])
+        assert not gamut.contains(ta.lab_to_srgb(outside[0])) and gamut.reach(outside, starts[:1])[0] == 0.0
+        clamped = gamut.clamp_many(ends)
+        assert all(gamut._inside(c) or np.linalg.norm(c - gamut.clamp_lab(c)) < 1e-3 for c in clamped)
+
+
+@pytest.mark.parametrize("theme", THEMES + [BAD["black"], BAD["white"]])
+def test_natural_parts_move_toward_the_theme_and_stay_in_their_gamut(db, lib, theme):
+    from furniture_colorizer.core.textures import in_natural_gamut
+
+    tl = srgb_to_lab(theme)
+    objs = with_natural(db)[:150]
+    assert len(objs) == 150
+    moved = 0
+    for obj in objs:
+        lay = ta.layout(obj)
+        assert all(not ta.is_recolourable(c) for c in lay.natural_categories)
+        shifts = ta.natural_shifts(lay.natural_sources, lay.natural_categories, tl, 1.0, lib.gamut)
+        assert np.array_equal(ta.natural_shifts(lay.natural_sources, lay.natural_categories, tl, 0.0, lib.gamut),
+                              np.zeros_like(shifts))  # strength 0: the paper's retrieval
+        for source, shift, category in zip(lay.natural_sources, shifts, lay.natural_categories):
+            if not np.any(shift):
+                continue
+            moved += 1
+            after = source + shift
+            assert in_natural_gamut(category, ta.lab_to_srgb(after), lib), (obj.id, category)
+            # straight toward one theme colour, at most NATURAL_SHARE of the way there
+            way = tl - source
+            along = way @ shift / np.maximum((way ** 2).sum(axis=1), 1e-12)
+            straight = np.linalg.norm(np.outer(along, 1) * way - shift, axis=1) < 1e-6
+            assert np.any(straight & (along > 0) & (along <= ta.NATURAL_SHARE + 1e-9)), (obj.id, category)
+        # The written palette moves the natural entries, and only as their parts do.
+        adapted = ta.adapt_image_object(obj, theme, 1.0, gamut_of=lib.gamut)
+        for q, k in enumerate(lay.natural):
+            if not np.any(shifts[q]):
+                assert np.array_equal(adapted.parts[k].palette.colors, obj.parts[k].palette.colors)
+            else:
+                before = srgb_to_lab(obj.parts[k].palette.colors[0])
+                after = srgb_to_lab(adapted.parts[k].palette.colors[0])
+                assert np.linalg.norm(after - (before + shifts[q])) < 1.0  # 8-bit and sRGB rounding aside
+    assert moved > 50
+
+
+def test_wood_never_turns_teal(db, lib):
+    from furniture_colorizer.core.palette import parse_theme
+    from furniture_colorizer.core.textures import in_natural_gamut
+
+    teal = parse_theme("#008080 #00A0A0 #006060 #20B2AA #00CED1")
+    for obj in with_natural(db)[:200]:
+        adapted = ta.adapt_image_object(obj, teal, 1.0, gamut_of=lib.gamut)
+        for k in ta.layout(obj).natural:
+            category = ta.part_category(obj.parts[k])
+            own = obj.parts[k].palette.colors[0]
+            main = adapted.parts[k].palette.colors[0]
+            if in_natural_gamut(category, own, lib):
+                assert in_natural_gamut(category, main, lib), (obj.id, category)
+
+
+def test_batched_palettes_with_natural_parts_equal_one_by_one(db, lib):
+    adapter = ta.Adapter(gamut_of=lib.gamut)
+    for category in ("wardrobe", "dining_table", "bookcase"):
+        objs = sorted(db.of_category(category), key=lambda o: o.id)
+        for theme in THEMES + [BAD["black"]]:
+            for s in (0.4, 1.0):
+                one = np.stack([ta.adapt_palette(o, theme, s, gamut_of=lib.gamut) for o in objs])
+                batched = adapter.palettes(objs, theme, s)
+                assert np.abs(batched - one).max() < 1e-9
+                assert not np.allclose(batched, ta.Adapter().palettes(objs, theme, s))  # the natural parts moved
+                assert np.allclose(adapter.image_object(objs[2], theme, s).palette.colors, one[2])
+
+
+def test_a_rooms_large_natural_part_takes_a_theme_colour_it_can_come_near(db, lib):
+    wardrobe = next(o for o in with_natural(db, "wardrobe")
+                    if len(ta.layout(o).natural) == 1 and not ta.layout(o).parts)
+    sofa = adaptable(db, "sofa", min_parts=2)[0]
+    theme = THEMES[0]
+    tl = srgb_to_lab(theme)
+    plain = ta.room_assignment([wardrobe, sofa], [9.0, 3.0], theme)
+    assert np.array_equal(plain[0][1], ta.layout(wardrobe).natural_sources)  # no gamuts: kept
+    (_, wood), (picked, _) = ta.room_assignment([wardrobe, sofa], [9.0, 3.0], theme, gamut_of=lib.gamut)
+    assert any(np.allclose(wood[0], t) for t in tl)
+    # the largest groups take distinct colours: the sofa's parts leave the wardrobe's to it
+    assert not any(np.allclose(wood[0], p) for p in picked)
+    source = ta.layout(wardrobe).natural_sources[0]
+    gamut = lib.gamut(ta.layout(wardrobe).natural_categories[0])
+    reach = gamut.reach(np.tile(source, (5, 1)), tl)
+    left = np.linalg.norm(source + reach[:, None] * (tl - source) - tl, axis=1)
+    # alone in the room it takes the colour it gets nearest to
+    (_, alone), = ta.room_assignment([wardrobe], [9.0], theme, gamut_of=lib.gamut)
+    assert np.allclose(alone[0], tl[int(np.argmin(left))])
+    room = ta.Adapter(gamut_of=lib.gamut).room([wardrobe, sofa], [9.0, 3.0], theme, 1.0)
+    assert not np.allclose(room[0].palette.colors, wardrobe.palette.colors)

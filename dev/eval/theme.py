@@ -67,6 +67,7 @@ RENDERS = paths.CACHE / "theme_eval"
 SCENES = ("living_room", "bedroom", "dining_room", "office", "meeting_room")
 THEME_FILE = "adobe_color_themes.json"
 COOL, PASTEL, DARK, OTHER = 8, 4, 4, 4
+TUNING = {"cool": 4, "pastel": 2, "dark": 2, "other": 2}
 RENDER = (80, 60)
 SAMPLES = 8
 WORLD_STRENGTH = 1.0
@@ -95,14 +96,17 @@ def theme_kind(rgb: np.ndarray) -> str:
     return "other"
 
 
-def pick_themes(folder: Path = paths.PALETTES) -> list:
-    """[(label, kind, (5, 3) sRGB)]: the test themes (see the module docstring)."""
+def pick_themes(folder: Path = paths.PALETTES, want=None, skip=()) -> list:
+    """[(label, kind, (5, 3) sRGB)]: the test themes (see the module docstring); with `want` ({kind: count})
+    and `skip` (labels), that many others of each kind."""
     from furniture_colorizer.core.palette import parse_hex
 
     entries = json.loads((folder / THEME_FILE).read_text(encoding="utf-8"))
-    want = {"cool": COOL, "pastel": PASTEL, "dark": DARK, "other": OTHER}
+    want = want or {"cool": COOL, "pastel": PASTEL, "dark": DARK, "other": OTHER}
     got = {k: [] for k in want}
     for i, e in enumerate(entries):
+        if f"{THEME_FILE}[{i}]" in skip:
+            continue
         colors = e["colors"] if isinstance(e, dict) else e
         if len(colors) != 5:
             continue
@@ -115,6 +119,12 @@ def pick_themes(folder: Path = paths.PALETTES) -> list:
         if all(len(got[k]) == want[k] for k in want):
             break
     return [t for k in ("cool", "pastel", "dark", "other") for t in got[k]]
+
+
+def tuning_themes() -> list:
+    """Ten themes of the same file that are no test theme (four saturated cool, two of each other kind):
+    what a constant of the adaptation is chosen on, so the test themes only ever measure."""
+    return pick_themes(want=TUNING, skip={label for label, _, _ in pick_themes()})
 
 
 def theme_distance(theme: np.ndarray, palette: np.ndarray) -> float:
@@ -568,12 +578,14 @@ def main(argv=None) -> int:
                         help="the other strengths on every N-th test theme (fewer renders)")
     parser.add_argument("--pick", default="", help="only these test themes, by index (comma separated), "
                         "for quick comparisons; the report's themes say which")
+    parser.add_argument("--tuning", action="store_true",
+                        help="the tuning themes (tuning_themes: none of the test set) instead of the test themes")
     parser.add_argument("--theme-weight", type=float, default=None,
                         help="core.theme_adapt.THEME_WEIGHT for this run (how much more E_C weighs at strength 1)")
     parser.add_argument("--report", type=Path, default=REPORT)
     parser.add_argument("--sheet", type=Path, default=SHEET)
     args = parser.parse_args(argv)
-    themes = pick_themes()[:args.themes]
+    themes = tuning_themes() if args.tuning else pick_themes()[:args.themes]
     if args.pick:
         themes = [themes[int(i)] for i in args.pick.split(",") if i]
     if args.theme_weight is not None:
