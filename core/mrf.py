@@ -309,9 +309,10 @@ def sample(problem: Problem, *, seed: int = 0, top_k: int = 10, locks: dict | No
     """The top_k distinct configurations of lowest energy that MCMC finds, deterministic under `seed`.
 
     locks {node: state} fix nodes; the rest is sampled conditioned on them.
-    Stops when the best energy has not improved for `patience` sweeps, after
-    `max_sweeps`, or when `progress(fraction)` returns False (called every
-    `progress_every` sweeps); the result then holds what was found so far.
+    Stops when the best energy of the configurations seen has not improved
+    for `patience` sweeps, after `max_sweeps`, or when `progress(fraction)`
+    returns False (called every `progress_every` sweeps); the result then
+    holds what was found so far.
     method: "tempering" (the default) or "anneal" (every replica cools on
     one geometric schedule over `anneal_sweeps`, then stays cold and the
     patience count starts).
@@ -369,11 +370,16 @@ def sample(problem: Problem, *, seed: int = 0, top_k: int = 10, locks: dict | No
             energy[a], energy[b] = energy[b], energy[a].copy()
         data = x.tobytes()  # one copy of every row's bytes, sliced: the keys x[r].tobytes() would give
         width = len(data) // replicas
+        fresh = []
         for r in range(replicas):
             key = data[r * width:(r + 1) * width]
             if key not in seen:
                 seen[key] = x[r].copy()
-        low = float(energy.min())
+                fresh.append(r)
+        # The best energy of the configurations seen, computed exactly: only one not seen before can lower
+        # it. (The replicas' running energies add float32 differences, whose rounding drifts by up to about
+        # one unit over a hundred sweeps of a large scene: that drift must not count as an improvement.)
+        low = float(problem.energies(x[fresh]).min()) if fresh else math.inf
         if best == math.inf or low < best - 1e-6 * max(1.0, abs(best)):
             best, stable = low, 0
         else:

@@ -151,3 +151,19 @@ def test_bad_problems_are_refused_clearly():
     with pytest.raises(mrf.MRFError, match="too many"):
         mrf.enumerate_exact(_random_problem(0, nodes=7, states=10))
     assert issubclass(mrf.MRFError, ColorizerError)
+
+
+def test_the_sampler_stops_on_the_exact_best_energy_not_its_running_sums():
+    # Energies of some 1e5 (a large room with a strong theme): the replicas' running float32 sums drift
+    # by more than the improvement threshold, which must not keep the sampler going to its cap.
+    rng = np.random.default_rng(3)
+    n, states = 12, 200
+    unary = [1e4 + rng.normal(0, 300, states) for _ in range(n)]
+    w = rng.normal(0, 60, (states, states))
+    w = 0.5 * (w + w.T)
+    problem = mrf.Problem(unary, [(i, j, w) for i in range(n) for j in range(i + 1, n)], ties=[list(range(n))])
+    result = mrf.sample(problem, seed=0)
+    assert result.stopped == "stable" and result.sweeps < 4 * mrf.PATIENCE
+    # The stop is the configurations' best energy, exact: no better one turns up by sampling much longer.
+    longer = mrf.sample(problem, seed=0, patience=300)
+    assert longer.best_energy >= result.best_energy - 1e-9
