@@ -281,7 +281,9 @@ def bench_recommend_write(repeats):
     recoloured toward the adapted palettes), the walls and floor, and write it
     all; after a first run (feature cache, energies), which is beside it.
     Themes: the first five presets after ncp-001, a new one each run so no
-    plan is reused.
+    plan is reused. recommend_write_scene_cpu_s: the same runs' median CPU
+    time of this process; on a machine whose cores other work shares, the
+    wall time of a run is up to 2-3 times that, the CPU time hardly moves.
     """
     import bpy
 
@@ -294,7 +296,7 @@ def bench_recommend_write(repeats):
     from furniture_colorizer.bridge import scene_builder
 
     themes = [scheme.preset_theme(t["id"])["rgb"] for t in scheme.preset_themes()[:6]]
-    warm, first, parts = {}, {}, {}
+    warm, first, parts, cpu = {}, {}, {}, {}
     runs = max(3, min(repeats, len(themes) - 1))
     for path in sorted(paths.SCENES.glob("*/scene.json")):
         scene = path.parent.name
@@ -305,21 +307,23 @@ def bench_recommend_write(repeats):
         options = app.Options()
 
         def once(theme):
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             result = app_recommend.recommend([], [tuple(c) for c in theme], options, scene=bpy.context.scene)
-            return time.perf_counter() - start, result
+            return time.perf_counter() - start, time.process_time() - start_cpu, result
 
         first[scene] = round(once(themes[0])[0], 4)
-        times, timings = [], []
+        times, cpu_times, timings = [], [], []
         for k in range(runs):
-            seconds, result = once(themes[1 + k % (len(themes) - 1)])
+            seconds, cpu_seconds, result = once(themes[1 + k % (len(themes) - 1)])
             times.append(seconds)
+            cpu_times.append(cpu_seconds)
             timings.append(result.timings)
         warm[scene] = round(statistics.median(times), 4)
+        cpu[scene] = round(statistics.median(cpu_times), 4)
         parts[scene] = {k: round(statistics.median(t.get(k, 0.0) for t in timings), 4) for k in ("sample", "plan", "write")}
     addon.unregister()
     return {"recommend_write_scene_s": warm, "recommend_write_scene_first_s": first,
-            "recommend_write_scene_parts_s": parts}
+            "recommend_write_scene_parts_s": parts, "recommend_write_scene_cpu_s": cpu}
 
 
 def bench_batch(repeats):
