@@ -114,6 +114,7 @@ class Problem:
             if len(group) > 1:
                 self.ties.append(group)
         self._groups = None
+        self._terms = None
 
     @property
     def n_nodes(self) -> int:
@@ -123,14 +124,28 @@ class Problem:
         return float(self.energies(np.asarray(config)[None])[0])
 
     def energies(self, configs: np.ndarray) -> np.ndarray:
-        """E of each row of configs (M, n)."""
+        """E of each row of configs (M, n): the unary terms in node order, then the edges' in edge order.
+
+        Every term is gathered in a few calls (all unaries from one flat array, the edges of each matrix
+        together) into one row per configuration, and the row is summed by a running sum, which adds
+        the terms one after another: the same float64 sums as a loop of += over them.
+        """
         c = np.asarray(configs, dtype=np.intp)
-        e = np.zeros(len(c))
-        for i, u in enumerate(self.unary):
-            e += u[c[:, i]]
-        for i, j, w in self.edges:
-            e += w[c[:, i], c[:, j]]
-        return e
+        if self._terms is None:
+            offsets = np.concatenate([[0], np.cumsum(self.sizes)[:-1]])
+            by_matrix = {}
+            for col, (i, j, w) in enumerate(self.edges, start=1 + len(self.unary)):
+                entry = by_matrix.setdefault(id(w), (w, [], [], []))
+                for values, item in zip(entry[1:], (i, j, col)):
+                    values.append(item)
+            self._terms = (np.concatenate(self.unary), offsets,
+                           [(w, np.array(i), np.array(j), np.array(cols)) for w, i, j, cols in by_matrix.values()])
+        flat, offsets, edges = self._terms
+        terms = np.zeros((len(c), 1 + len(self.unary) + len(self.edges)))  # column 0: the sum's start, 0
+        terms[:, 1:1 + len(self.unary)] = flat[c + offsets]
+        for w, i, j, cols in edges:
+            terms[:, cols] = w[c[:, i], c[:, j]]
+        return np.cumsum(terms, axis=1)[:, -1] if len(c) else np.zeros(0)
 
     def _rows(self, w: np.ndarray, transpose: bool) -> np.ndarray:
         """W (or W.T) as a contiguous float32 array whose rows the sampler gathers, one copy per matrix.
