@@ -69,7 +69,7 @@ DEFAULT_STRENGTH = 1.0  # chosen by `make eval-theme` (README, Theme strength): 
 THEME_WEIGHT = 4.0
 # How far, as a share of the strength, a natural part moves toward its theme colour inside its
 # category's gamut (natural_shifts). Chosen by `dev.eval.theme --tuning` (themes that are no test
-# theme): 0, 0.5 and 1 gave own 132.9, 123.7, 129.0 and plausibility -94.7, -95.7, -98.2.
+# theme): 0, 0.5 and 1 gave own 134.4, 125.4, 129.7 and plausibility -94.8, -95.6, -98.2.
 NATURAL_SHARE = 0.5
 # Spacing that keeps equal source lightnesses distinct points of the curve.
 _EPS = 1e-6
