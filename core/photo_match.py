@@ -53,20 +53,37 @@ The matching: `match_photo_parts`
     depend on the order the parts came in.
 
     The weights were picked by a grid search on the render image objects of
-    the TRAIN models with at least two parts (524 of them, roles stripped,
-    y_range from the renders; `python -m dev.eval.photo_match`, which also scores
-    the test models): W_AREA 1 (only ratios matter), W_CENTROID 1, W_RANGE 6
-    put 0.882 of them exactly right (area alone 0.597, layout alone 0.861;
-    the grid's neighbours 0.87-0.88, so the optimum is flat). W_MATERIAL 1
-    was chosen on the same objects with the renders' material categories on
-    both sides (0.964 exactly right). W_EMPTY matters only with more parts
-    than roles, which no render has, and is set by hand to 0.25: leaving a
-    part empty should cost less than a poor fit but not be free. On the 166
-    objects of the TEST models (reports/photo_match.json): 0.879 exactly
-    right and 0.989 of the rendered area given to the right part, against
-    0.777 for every role to the largest part; 0.946 exactly right with
-    materials known. Render parts are exact, so a real photo's colour parts
-    will do worse.
+    the TRAIN models with at least two parts (524 of them, roles stripped;
+    `python -m dev.eval.photo_match`, which also scores the test models):
+    W_AREA 1 (only ratios matter), W_CENTROID 8, W_RANGE 16 put 0.819 of
+    them exactly right (area alone 0.573, layout alone 0.800). The optimum
+    is flat: every centroid weight from 4 to 16 with a range weight from 16
+    to 32 gives 0.815-0.821, one to three objects apart, so what matters is
+    that area counts little beside layout. W_MATERIAL 4 was chosen on the
+    same objects with the renders' material categories on both sides (0.924
+    exactly right). W_EMPTY matters only with more parts than roles, which
+    no render has, and is set by hand to 0.25: leaving a part empty should
+    cost less than a poor fit but not be free. Test numbers:
+    reports/photo_match.json. Render parts are exact, so a real photo's
+    colour parts will do worse.
+
+The aligned view
+    With the silhouette-aligned label view (core/silhouette.py) the matching
+    knows more: how many of each role's pixels fall in each photo part
+    (`votes`). Two things come from them. The roles' area shares are the
+    view's (`vote_stats`): the view was searched to fit the photo, so a
+    cabinet's top seen edge-on or a handle hidden behind a door counts as
+    little as it shows, where the default views above guess. And
+    W_OVERLAP times the share of the role pixels that fall outside the part
+    given to their role (`overlap_terms`). The layout terms keep the default
+    views' heights, weighted by ALIGNED_WEIGHTS. All of W_OVERLAP,
+    OVERLAP_NORM and ALIGNED_WEIGHTS' centroid and range were chosen together
+    on the train render objects (each render's "photo" its model's own label
+    pass from the render's camera, which the candidate views do not
+    include): W_CENTROID 0, W_RANGE 1, W_OVERLAP 10 with the shares of all
+    pixels put 0.966 of the 524 exactly right, against 0.920 with the
+    default views' areas at the same weights. The grid's runners-up are
+    0.960-0.964.
 
 Confidence
     Costs are turned into a Boltzmann distribution over all assignments,
@@ -80,15 +97,15 @@ Confidence
     close runners-up move much area; runners-up that only move a sliver of
     handle barely count. With one photo part there is one possible
     assignment, every role to it, and the confidence is 1: there is nothing
-    to choose. T = CONFIDENCE_TEMPERATURE = 0.1 ranks right above
-    wrong answers best on the train objects (AUC 0.894 for an exactly right
-    assignment; 0.86-0.89 for T from 0.03 to 0.5). A factor
+    to choose. T = CONFIDENCE_TEMPERATURE = 0.5 ranks right above
+    wrong answers best on the train objects at the weights above (AUC 0.855
+    for an exactly right assignment). A factor
     exp(-cost_best / CONFIDENCE_COST) for how small the cost itself is was
     tried and is off (CONFIDENCE_COST None): the best cost barely tells
-    right from wrong (train AUC 0.53), and the factor lowered the AUC to 0.85
-    at best. Read the confidence as the expected share of the area placed
-    right (test: mean 0.994 against 0.989 achieved), not as the probability
-    that every role is right, which it overstates (0.88 exactly right).
+    right from wrong, and the factor lowered the train AUC to 0.74 at best.
+    Read the confidence as the expected share of the area placed right, not
+    as the probability that every role is right, which it overstates
+    (reports/photo_match.json, test.confidence).
 
 Pure numpy.
 """
@@ -103,14 +120,14 @@ import numpy as np
 from .errors import ColorizerError
 
 W_AREA = 1.0
-W_CENTROID = 1.0
-W_RANGE = 6.0
+W_CENTROID = 8.0
+W_RANGE = 16.0
 W_EMPTY = 0.25
-W_MATERIAL = 1.0
+W_MATERIAL = 4.0
 WEIGHTS = {"area": W_AREA, "centroid": W_CENTROID, "range": W_RANGE, "empty": W_EMPTY, "material": W_MATERIAL}
 TERMS = tuple(WEIGHTS)
 
-CONFIDENCE_TEMPERATURE = 0.1
+CONFIDENCE_TEMPERATURE = 0.5
 CONFIDENCE_COST = None  # off: see the module docstring's Confidence
 
 MAX_ASSIGNMENTS = 1_000_000  # 5 parts x 8 roles is 390,625; photo_parts gives at most 4 parts
@@ -382,12 +399,16 @@ def match_photo_parts(photo_parts: list[dict], stats: list[RoleStats], material_
     """The assignment of the model's roles to the photo's parts that fits best (module docstring).
 
     `votes` (role -> pixel count per photo part, in the order given, from
-    the silhouette-aligned label view) adds W_OVERLAP times `overlap_terms`.
+    the silhouette-aligned label view) replaces the roles' areas by the
+    view's (`vote_stats`), weighs the terms by ALIGNED_WEIGHTS and adds
+    W_OVERLAP times `overlap_terms`.
     """
     unknown = set(weights or {}) - set(TERMS)
     if unknown:
         raise PhotoMatchError(f"unknown cost weights {sorted(unknown)}; known: {', '.join(TERMS)}")
-    w = dict(WEIGHTS, **(weights or {}))
+    if votes:
+        stats = vote_stats(_check_stats(stats), votes)
+    w = dict(ALIGNED_WEIGHTS if votes else WEIGHTS, **(weights or {}))
     order, role_names, labels, terms, role_area = assignment_terms(photo_parts, stats, material_of_role)
     costs = terms @ np.array([w[k] for k in TERMS])
     if votes:
@@ -408,13 +429,32 @@ def match_photo_parts(photo_parts: list[dict], stats: list[RoleStats], material_
 
 # --- the aligned view's overlap (core/silhouette.py) ---------------------------------------------------
 
-# Both chosen on train render objects only (dev.eval.photo_match, test.aligned.tuning_on_train).
-W_OVERLAP = 100.0
+# With the aligned view's votes, the roles' areas are the view's (vote_stats) and the matching weighs
+# centroid and range by ALIGNED_WEIGHTS, plus W_OVERLAP times overlap_terms. All chosen together on the
+# train render objects only (dev.eval.photo_match, test.aligned.tuning_on_train).
+ALIGNED_WEIGHTS = dict(WEIGHTS, centroid=0.0, range=1.0)
+W_OVERLAP = 10.0
 # "area": the shares are of all roles' visible pixels together, so a large role's outline counts more;
 # "role": each role's share of its own pixels, the roles then averaged, so a handle or a leg counts as
 # much as a body.
 OVERLAP_NORM = "area"
 OVERLAP_NORMS = ("area", "role")
+
+
+def vote_stats(stats, votes: dict) -> list[RoleStats]:
+    """`stats` with each role's area share as the aligned view shows it over the photo's parts.
+
+    `votes` maps a role to its aligned pixels per photo part (overlap_terms);
+    a role's area is its pixels' share of all roles' pixels, 0 for a role
+    the view hides. The view was searched to fit the photo, so these shares
+    are the photo's angle's, not the default views' (role_stats). Layouts
+    stay `stats`'; with no pixel at all, `stats` are returned as they are.
+    """
+    counts = {s.role: float(np.sum(votes.get(s.role, ()))) for s in stats}
+    total = sum(counts.values())
+    if total <= 0:
+        return list(stats)
+    return [RoleStats(s.role, counts[s.role] / total, s.centroid_y, s.y_range) for s in stats]
 
 
 def overlap_terms(labels: np.ndarray, roles: tuple, order: np.ndarray, votes: dict,

@@ -240,3 +240,37 @@ def test_per_role_overlap_counts_a_small_role_as_much_as_a_large_one():
     assert role[0] - role[1] == pytest.approx(0.8 / 2)
     with pytest.raises(ColorizerError):
         pm.overlap_terms(labels, ("body", "handle"), order, votes, "pixels")
+
+
+def test_vote_stats_take_the_aligned_views_areas_and_keep_the_layouts():
+    stats = [stat("body", 0.2, 0.5, 0.0, 1.0), stat("top", 0.5, 0.95, 0.9, 1.0), stat("handle", 0.3, 0.4, 0.3, 0.5)]
+    # seen from the photo's angle the top is a sliver and the handle hidden
+    voted = pm.vote_stats(stats, {"body": [700, 200], "top": [0, 100], "handle": [0, 0]})
+    assert [s.role for s in voted] == ["body", "top", "handle"]
+    assert [s.area for s in voted] == pytest.approx([0.9, 0.1, 0.0])
+    assert [(s.centroid_y, s.y_range) for s in voted] == [(s.centroid_y, s.y_range) for s in stats]
+    assert pm.vote_stats(stats, {"body": [0, 0]}) == stats  # the view shows none of them: nothing to go by
+
+
+def test_with_votes_the_views_areas_decide_where_the_default_views_mislead():
+    # the default views see a lot of the top, the photo's view little: one layout, so only areas can tell
+    stats = [stat("body", 0.2, 0.5, 0.0, 1.0), stat("top", 0.8, 0.5, 0.0, 1.0)]
+    photo = [part(0.8, 0.5, 0.0, 1.0), part(0.2, 0.5, 0.0, 1.0)]
+    assert as_map(pm.match_photo_parts(photo, stats)) == {"body": 1, "top": 0}
+    # each role's pixels split evenly over both parts: the overlap is the same either way, the areas are not
+    votes = {"body": [400, 400], "top": [100, 100]}
+    match = pm.match_photo_parts(photo, stats, votes=votes)
+    assert as_map(match) == {"body": 0, "top": 1}
+    # the cost is the documented one: ALIGNED_WEIGHTS on the view's areas plus W_OVERLAP times the overlap
+    order, roles, labels, terms, _ = pm.assignment_terms(photo, pm.vote_stats(stats, votes))
+    costs = terms @ np.array([pm.ALIGNED_WEIGHTS[k] for k in pm.TERMS]) \
+        + pm.W_OVERLAP * pm.overlap_terms(labels, roles, order, votes)
+    assert match.cost == pytest.approx(costs.min())
+    assert match.alternatives == len(costs)
+
+
+def test_aligned_weights_differ_from_the_default_views_only_in_layout():
+    assert set(pm.ALIGNED_WEIGHTS) == set(pm.WEIGHTS)
+    assert {k: v for k, v in pm.ALIGNED_WEIGHTS.items() if k not in ("centroid", "range")} == \
+        {k: v for k, v in pm.WEIGHTS.items() if k not in ("centroid", "range")}
+    assert pm.W_OVERLAP > 0 and pm.OVERLAP_NORM in pm.OVERLAP_NORMS

@@ -205,7 +205,7 @@ def fidelity(cases: list) -> dict:
 
 OVERLAP_GRID = (0.5, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0)
 TRUTH_FOV = 40.0  # the database renders' lens (dev/build/render_objects.place_camera)
-ALIGNED_TRAIN = 260  # train objects (seeded) the overlap weight is chosen on: about 2 s each
+ALIGNED_TRAIN = -1  # train objects (seeded) the aligned matching's weights are chosen on; -1 all, 0 none
 
 
 def aligned_cases(models: Path, index: dict, cases: list, weights: np.ndarray) -> list:
@@ -216,8 +216,9 @@ def aligned_cases(models: Path, index: dict, cases: list, weights: np.ndarray) -
     truth part of every pixel. The candidate views of the model are searched
     for that mask; every role read with enough pixels gives the truth part
     most of its pixels lie in ("read" first), and, for the matching with the
-    overlap term, each role's aligned pixels vote for the parts they lie in.
-    Exact: every role the render shows (any pixel) in its own part.
+    aligned view, each role's aligned pixels vote for the parts they lie in:
+    the votes give the roles' areas (photo_match.vote_stats) and the overlap
+    term. Exact: every role the render shows (any pixel) in its own part.
     """
     from dev.build import render_objects as ro
     from furniture_colorizer.bridge import label_views as lv
@@ -254,62 +255,93 @@ def aligned_cases(models: Path, index: dict, cases: list, weights: np.ndarray) -
         chosen = {r: read.get(r, matched.get(r)) for r in shown}
         votes = {names[r]: np.bincount(truth[(reading.aligned == r) & (truth >= 0)], minlength=len(obj["parts"]))
                  for r in range(len(names))}
-        out.append({"id": c["id"], "category": c["category"], "terms": terms, "iou": reading.iou,
+        plain = [{"area": p["area"], "centroid_y": p["centroid_y"], "extent_y": p["extent_y"]} for p in obj["parts"]]
+        _, vote_roles, vote_labels, vote_terms, _ = pm.assignment_terms(plain, pm.vote_stats(c["stats"], votes))
+        assert vote_roles == stat_roles and np.array_equal(vote_labels, labels)
+        # a part of the database's object none of whose roles the model has: its truth and the model disagree
+        model_roles = {s.role for s in c["stats"]}
+        out.append({"id": c["id"], "category": c["category"], "terms": terms, "vote_terms": vote_terms,
+                    "iou": reading.iou,
                     "overlap": {n: pm.overlap_terms(labels, stat_roles, canonical_parts, votes, n)
                                 for n in pm.OVERLAP_NORMS},
                     "exact": np.array([exact_of(row) for row in labels]),
                     "read_exact": all(chosen[r] == part_of_role[r] for r in shown),
                     "area_layout_exact": all(matched.get(r) == part_of_role[r] for r in shown),
+                    "truth_disagrees": any(not set(p["roles"]) & model_roles for p in obj["parts"]),
                     "seconds": seconds})
     return out
 
 
-def overlap_pick(row: dict, weights: np.ndarray, w_overlap: float, norm: str) -> int:
-    return int(np.argmin(row["terms"] @ weights + w_overlap * row["overlap"][norm]))
+def aligned_weights(centroid: float, range_: float) -> np.ndarray:
+    return weights_vector(dict(pm.ALIGNED_WEIGHTS, centroid=centroid, range=range_, material=0.0))
 
 
-def overlap_exact(rows: list, weights: np.ndarray, w_overlap: float, norm: str) -> float:
-    """The share of objects the matching with the overlap term at `w_overlap` gets exactly right."""
-    return float(np.mean([r["exact"][overlap_pick(r, weights, w_overlap, norm)] for r in rows])) if rows else \
+def overlap_pick(row: dict, weights: np.ndarray, w_overlap: float, norm: str, key: str = "vote_terms") -> int:
+    return int(np.argmin(row[key] @ weights + w_overlap * row["overlap"][norm]))
+
+
+def overlap_exact(rows: list, weights: np.ndarray, w_overlap: float, norm: str, key: str = "vote_terms") -> float:
+    """The share of objects the matching with the aligned view at `w_overlap` gets exactly right."""
+    return float(np.mean([r["exact"][overlap_pick(r, weights, w_overlap, norm, key)] for r in rows])) if rows else \
         float("nan")
 
 
 def aligned_scores(rows: list, weights: np.ndarray, train_rows: list | None = None) -> dict:
     """The aligned view's role assignment on the test renders (rows), beside the matching by area and layout.
 
-    exact_share is the test objects' share at the code's W_OVERLAP and
-    OVERLAP_NORM; with `train_rows`, the setting the train objects pick is
-    reported beside it (and a note when it is not the code's).
+    exact_share is the test objects' share at the code's ALIGNED_WEIGHTS,
+    W_OVERLAP and OVERLAP_NORM; with `train_rows`, the setting the train
+    objects pick (centroid and range weights, overlap weight and
+    normalisation together) is reported beside it, and a note when it is not
+    the code's. `weights` are the matching's without the view (WEIGHTS).
     """
-    settings = [(n, w) for n in pm.OVERLAP_NORMS for w in OVERLAP_GRID]
-    code = (pm.OVERLAP_NORM, pm.W_OVERLAP)
+    code = (pm.ALIGNED_WEIGHTS["centroid"], pm.ALIGNED_WEIGHTS["range"], pm.W_OVERLAP, pm.OVERLAP_NORM)
+    code_w = aligned_weights(code[0], code[1])
+    agree = [r for r in rows if not r["truth_disagrees"]]
     out = {"objects": len(rows), "exact": round(float(np.mean([r["read_exact"] for r in rows])), 4),
            "area_layout_exact": round(float(np.mean([r["area_layout_exact"] for r in rows])), 4),
            "median_iou": round(float(np.median([r["iou"] for r in rows])), 4),
-           "matching_with_overlap": {n: {str(w): round(overlap_exact(rows, weights, w, n), 4) for w in OVERLAP_GRID}
+           "matching_with_overlap": {n: {str(w): round(overlap_exact(rows, code_w, w, n), 4) for w in OVERLAP_GRID}
                                      for n in pm.OVERLAP_NORMS},
+           "aligned_weights_in_code": {"centroid": code[0], "range": code[1]},
            "overlap_weight_in_code": pm.W_OVERLAP, "overlap_norm_in_code": pm.OVERLAP_NORM,
-           "exact_share": round(overlap_exact(rows, weights, code[1], code[0]), 4),
+           "exact_share": round(overlap_exact(rows, code_w, code[2], code[3]), 4),
+           "exact_share_default_view_areas": round(overlap_exact(rows, code_w, code[2], code[3], "terms"), 4),
+           "truth_disagrees": len(rows) - len(agree),
+           "exact_share_where_truth_agrees": round(overlap_exact(agree, code_w, code[2], code[3]), 4),
            "seconds_per_object_warm_or_cold": round(float(np.mean([r["seconds"] for r in rows])), 3),
            "by_category": {cat: [sum(1 for r in rows if r["category"] == cat
-                                     and r["exact"][overlap_pick(r, weights, code[1], code[0])]),
+                                     and r["exact"][overlap_pick(r, code_w, code[2], code[3])]),
                                  sum(1 for r in rows if r["category"] == cat)]
                            for cat in sorted({r["category"] for r in rows})},
            "unreachable": sum(1 for r in rows if not r["exact"].any()),
            "truth": "the model's label pass from the render's camera (40 degree lens), roles grouped as the "
                     "object's parts; the candidate views do not include that camera exactly",
-           "exact_share_is": "the matching by area and layout plus W_OVERLAP times the share of the aligned "
-                             "view's role pixels outside the part given to their role (OVERLAP_NORM); both "
-                             "chosen on train objects (dev.eval.photo_match, tuning_on_train), never on these"}
+           "truth_disagrees_is": "objects with a part none of whose roles (database/image_objects.json) the "
+                                 "model library's labelling has: no assignment of the model's roles can be exact",
+           "exact_share_is": "the matching by area (the aligned view's role pixels) and layout (ALIGNED_WEIGHTS) "
+                             "plus W_OVERLAP times the share of the aligned view's role pixels outside the part "
+                             "given to their role (OVERLAP_NORM); all chosen on train objects "
+                             "(dev.eval.photo_match, tuning_on_train), never on these"}
     if train_rows:
-        scores = {s: overlap_exact(train_rows, weights, s[1], s[0]) for s in settings}
-        # ties: the code's setting, then the smaller weight, area before role
-        best = max(settings, key=lambda s: (round(scores[s], 6), s == code, -s[1], s[0] == "area"))
+        settings = list(itertools.product(GRID["centroid"], GRID["range"], OVERLAP_GRID, pm.OVERLAP_NORMS))
+        scores = {s: overlap_exact(train_rows, aligned_weights(s[0], s[1]), s[2], s[3]) for s in settings}
+        # ties: the code's setting, then the smaller weights, area before role
+        best = max(settings, key=lambda s: (round(scores[s], 6), s == code, -s[2], -s[0], -s[1], s[3] == "area"))
         out["tuning_on_train"] = {
             "objects": len(train_rows),
-            "exact_by_setting": {n: {str(w): round(scores[(n, w)], 4) for w in OVERLAP_GRID} for n in pm.OVERLAP_NORMS},
-            "best": {"norm": best[0], "weight": best[1], "train_exact": round(scores[best], 4)},
-            "test_exact_at_best": round(overlap_exact(rows, weights, best[1], best[0]), 4)}
+            "exact_by_overlap_at_code_weights": {
+                n: {str(w): round(scores[(code[0], code[1], w, n)], 4) for w in OVERLAP_GRID}
+                for n in pm.OVERLAP_NORMS} if (code[0], code[1], code[2], code[3]) in scores else None,
+            "top": [{"centroid": s[0], "range": s[1], "overlap": s[2], "norm": s[3], "train_exact": round(scores[s], 4)}
+                    for s in sorted(settings, key=lambda s: -scores[s])[:8]],
+            "best": {"centroid": best[0], "range": best[1], "weight": best[2], "norm": best[3],
+                     "train_exact": round(scores[best], 4)},
+            "train_exact_at_code": round(scores[code], 4) if code in scores else
+            round(overlap_exact(train_rows, code_w, code[2], code[3]), 4),
+            "train_exact_default_view_areas_at_code": round(
+                overlap_exact(train_rows, code_w, code[2], code[3], "terms"), 4),
+            "test_exact_at_best": round(overlap_exact(rows, aligned_weights(best[0], best[1]), best[2], best[3]), 4)}
         if best != code:
             out["note"] = f"the train objects now pick {best}, the code has {code}"
     return out
@@ -318,8 +350,8 @@ def aligned_scores(rows: list, weights: np.ndarray, train_rows: list | None = No
 def aligned_report(models: Path = CACHE / "models", train: int = 0, seed: int = 0) -> dict:
     """The aligned view's role assignment on the test render objects, for other evaluations' reports.
 
-    With `train` > 0, that many seeded train objects are read too and the
-    overlap weight the train objects pick is reported beside the code's.
+    With `train` > 0, that many seeded train objects are read too (-1: all)
+    and the weights the train objects pick are reported beside the code's.
     """
     objects = json.loads((paths.DATABASE / "image_objects.json").read_text())["image_objects"]
     index = {m["id"]: m for m in json.loads((models / "index.json").read_text())["models"]}
@@ -335,9 +367,10 @@ def aligned_report(models: Path = CACHE / "models", train: int = 0, seed: int = 
     weights = weights_vector(dict(pm.WEIGHTS, material=0.0))
     test = [c for c in cases if c["split"] == "test"]
     train_rows = None
-    if train:
+    if train != 0:
         pool = [c for c in cases if c["split"] == "train"]
-        pick = np.random.default_rng(seed).choice(len(pool), min(train, len(pool)), replace=False)
+        n = len(pool) if train < 0 else min(train, len(pool))
+        pick = np.random.default_rng(seed).choice(len(pool), n, replace=False)
         train_rows = aligned_cases(models, index, [pool[i] for i in sorted(pick)], weights)
     return aligned_scores(aligned_cases(models, index, test, weights), weights, train_rows)
 
@@ -366,7 +399,7 @@ def main(argv=None) -> int:
     parser.add_argument("--no-camera", action="store_true", help="skip the render-camera comparison (faster)")
     parser.add_argument("--no-aligned", action="store_true", help="skip the aligned view (needs Blender's bpy)")
     parser.add_argument("--aligned-train", type=int, default=ALIGNED_TRAIN,
-                        help="train objects the aligned view's overlap weight is chosen on (0: none)")
+                        help="train objects the aligned view's weights are chosen on (-1: all, 0: none)")
     args = parser.parse_args(argv)
     given = argv if argv is not None else script_args()
     command = " ".join([".venv/bin/python", "-m", "dev.eval.photo_match"] + [shlex.quote(a) for a in given])
