@@ -9,6 +9,7 @@ its shared mesh included. check_swatches loads every image a plan needs before
 anything is written.
 """
 
+import json
 from pathlib import Path
 
 import bpy
@@ -170,18 +171,78 @@ def flat_material(category, color):
 
 
 _stats_memo: dict = {}
+# What image_stats computed, kept across sessions beside the feature cache: one JSON line per image file
+# (its path, modification time, size, dimensions and Blender's version name it), appended as images are
+# first seen. A recommendation meets some ten new swatch images per theme, 2-3 ms of pixels each.
+STATS_FILE = "swatch_stats.jsonl"
+_stats_disk: dict | None = None
+
+
+def _stats_path() -> Path:
+    from .segment import feature_folder
+
+    return feature_folder().parent / STATS_FILE
+
+
+def _stats_file_key(image) -> str | None:
+    """The image's file as image_stats reads it; None for an image without one (packed, generated)."""
+    if image.packed_file is not None or image.source != "FILE":
+        return None
+    path = Path(bpy.path.abspath(image.filepath))
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return "|".join(str(v) for v in (path, st.st_mtime_ns, st.st_size, tuple(image.size), image.channels,
+                                     image.is_float, image.colorspace_settings.name, bpy.app.version_string))
+
+
+def _stats_on_disk() -> dict:
+    global _stats_disk
+    if _stats_disk is None:
+        _stats_disk = {}
+        try:
+            lines = _stats_path().read_text(encoding="utf-8").splitlines()
+        except (OSError, UnicodeDecodeError):
+            lines = []
+        for line in lines:
+            try:
+                key, mean, y_mean, y_std = json.loads(line)
+                _stats_disk[key] = recolour.TextureStats(np.array(mean, dtype=np.float64), float(y_mean),
+                                                         float(y_std))
+            except (ValueError, TypeError):
+                continue  # a damaged line is computed again, never trusted
+    return _stats_disk
+
+
+def _remember_on_disk(key: str, stats) -> None:
+    _stats_on_disk()[key] = stats
+    line = json.dumps([key, [float(v) for v in stats.mean], stats.luminance_mean, stats.luminance_std])
+    try:
+        path = _stats_path()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "a", encoding="utf-8") as out:
+            out.write(line + "\n")
+    except OSError:
+        pass  # the file is an optimisation: a read-only folder only costs time
 
 
 def image_stats(image) -> recolour.TextureStats:
     """Mean colour and luminance spread of an image's pixels in linear light, as its texture node reads them."""
     key = (bpy.path.abspath(image.filepath), tuple(image.size))
     if key not in _stats_memo:
-        pixels = np.empty(len(image.pixels), dtype=np.float32)
-        image.pixels.foreach_get(pixels)
-        rgb = pixels.reshape(-1, image.channels)[:, :3].astype(np.float64)
-        # Byte images hold their file's sRGB codes; float images are linear already.
-        linear = rgb if image.is_float else recolour.srgb_to_linear(rgb)
-        _stats_memo[key] = recolour.TextureStats.of_linear_pixels(linear)
+        file_key = _stats_file_key(image)
+        found = _stats_on_disk().get(file_key) if file_key else None
+        if found is None:
+            pixels = np.empty(len(image.pixels), dtype=np.float32)
+            image.pixels.foreach_get(pixels)
+            rgb = pixels.reshape(-1, image.channels)[:, :3].astype(np.float64)
+            # Byte images hold their file's sRGB codes; float images are linear already.
+            linear = rgb if image.is_float else recolour.srgb_to_linear(rgb)
+            found = recolour.TextureStats.of_linear_pixels(linear)
+            if file_key:
+                _remember_on_disk(file_key, found)
+        _stats_memo[key] = found
     return _stats_memo[key]
 
 

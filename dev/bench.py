@@ -280,6 +280,9 @@ def bench_recommend_write(repeats):
     sample it, plan every object (segmentation by the image object, swatches
     recoloured toward the adapted palettes), the walls and floor, and write it
     all; after a first run (feature cache, energies), which is beside it.
+    Segment features and swatch image statistics are kept on disk across
+    sessions (bridge/segment.py, bridge/materials.py): what an earlier
+    session computed is not computed again.
     Themes: the first five presets after ncp-001, a new one each run so no
     plan is reused. recommend_write_scene_cpu_s: the same runs' median CPU
     time of this process; on a machine whose cores other work shares, the
