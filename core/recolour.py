@@ -291,12 +291,12 @@ def natural_tint_of(swatch_palette, target, gamut: Gamut | None):
     """
     start = srgb_to_lab(palette_mean(swatch_palette.colors, swatch_palette.weights))
     goal = srgb_to_lab(np.asarray(target, dtype=np.float64))
-    own = start if gamut is None else gamut.clamp_lab(start)
+    own = start if gamut is None else gamut.clamp_many(start)[0]
     shift = goal - own
     size = float(np.linalg.norm(shift))
     if size > MAX_NATURAL_SHIFT:
         shift *= MAX_NATURAL_SHIFT / size
-    written = own + shift if gamut is None else gamut.toward(own, own + shift)
+    written = own + shift if gamut is None else own + gamut.reach(own[None], (own + shift)[None])[0] * shift
     if np.linalg.norm(written - start) < MIN_SHIFT:
         return None
     return lab_to_srgb(written)

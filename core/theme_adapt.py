@@ -68,8 +68,9 @@ DEFAULT_STRENGTH = 1.0  # chosen by `make eval-theme` (README, Theme strength): 
 # How much more E_C weighs at strength 1 than at 0 (linearly between): see theme_gamma.
 THEME_WEIGHT = 4.0
 # How far, as a share of the strength, a natural part moves toward its theme colour inside its
-# category's gamut (natural_shifts). Chosen by `dev.eval.theme --tuning` (themes that are no test
-# theme): 0, 0.5 and 1 gave own 134.4, 125.4, 129.7 and plausibility -94.8, -95.6, -98.2.
+# category's gamut (natural_shifts). Chosen by `dev.eval.theme --tuning` (20 themes that are no test
+# theme): 0, 0.5 and 1 gave own 136.6, 131.7, 135.2, specificity 0.591, 0.554, 0.564 and plausibility
+# -92.4, -92.8, -95.8.
 NATURAL_SHARE = 0.5
 # Spacing that keeps equal source lightnesses distinct points of the curve.
 _EPS = 1e-6
@@ -646,11 +647,20 @@ def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) 
                 np.abs(src[0] - tl[:, 0]) + AB_WEIGHT * np.linalg.norm(src[1:] - tl[:, 1:], axis=-1))
         for q, k in enumerate(lay.natural):
             gamut = gamut_of(lay.natural_categories[q]) if gamut_of is not None else None
-            if gamut is None:
-                continue
-            src = lay.natural_sources[q]
-            reach = gamut.reach(np.tile(src, (len(tl), 1)), tl)
-            add((obj.id, "n", q), src, share(k), np.linalg.norm(src + reach[:, None] * (tl - src) - tl, axis=-1))
+            if gamut is not None:
+                add((obj.id, "n", q), lay.natural_sources[q], share(k), gamut)
+    # A natural group's cost: how far from each colour it stays once moved toward it as far as its gamut
+    # reaches; one reach per category for all its groups.
+    by_gamut = {}
+    for i, row in enumerate(cost):
+        if not isinstance(row, np.ndarray):
+            by_gamut.setdefault(id(row), (row, []))[1].append(i)
+    for gamut, rows in by_gamut.values():
+        src = np.asarray([sources[i] for i in rows], dtype=np.float64)
+        reach = gamut.reach(np.repeat(src, len(tl), axis=0), np.tile(tl, (len(rows), 1))).reshape(len(rows), -1)
+        left = np.linalg.norm(src[:, None] + reach[..., None] * (tl[None] - src[:, None]) - tl[None], axis=-1)
+        for i, row in zip(rows, left):
+            cost[i] = row
     assigned = np.zeros(0, dtype=np.int64)
     if keys:
         sources, cost = np.asarray(sources, dtype=np.float64), np.asarray(cost, dtype=np.float64)

@@ -67,7 +67,7 @@ RENDERS = paths.CACHE / "theme_eval"
 SCENES = ("living_room", "bedroom", "dining_room", "office", "meeting_room")
 THEME_FILE = "adobe_color_themes.json"
 COOL, PASTEL, DARK, OTHER = 8, 4, 4, 4
-TUNING = {"cool": 4, "pastel": 2, "dark": 2, "other": 2}
+TUNING = {"cool": COOL, "pastel": PASTEL, "dark": DARK, "other": OTHER}
 RENDER = (80, 60)
 SAMPLES = 8
 WORLD_STRENGTH = 1.0
@@ -122,7 +122,7 @@ def pick_themes(folder: Path = paths.PALETTES, want=None, skip=()) -> list:
 
 
 def tuning_themes() -> list:
-    """Ten themes of the same file that are no test theme (four saturated cool, two of each other kind):
+    """As many themes of each kind as the test set has, from the same file, none of them a test theme:
     what a constant of the adaptation is chosen on, so the test themes only ever measure."""
     return pick_themes(want=TUNING, skip={label for label, _, _ in pick_themes()})
 
