@@ -20,10 +20,11 @@ materials: applying a sample does not rewrite it.
 
 Theme strength (core/theme_adapt.py): the MRF's E_D and E_C see every state's
 image object adapted toward the theme on its own (its recolourable parts'
-palettes moved to theme colours, lightness order kept), so a state is judged
-as it will look, natural or not; E_C weighs theme_adapt.theme_gamma(gamma,
-strength). The chosen objects are then adapted together (room_adapted,
-theme_adapt.assign_room): the room's largest recolourable part groups take
+palettes moved to theme colours, lightness order kept; its natural parts
+moved inside the texture library's gamuts), so a state is judged as it will
+look; E_C weighs theme_adapt.theme_gamma(gamma, strength). The chosen
+objects are then adapted together (room_adapted,
+theme_adapt.room_assignment): the room's largest part groups take
 distinct theme colours, as Retexture by Theme spreads them, and the final
 samples are ranked on E_D and E_C of those palettes (SceneProblem.room_terms),
 so they are ranked by how the room will look;
@@ -215,7 +216,7 @@ class SceneProblem:
         """[(E_D, E_C)] of configurations on the palettes the room will be written with (room_adapted's).
 
         The MRF adapts every state on its own (what a node's state can know);
-        the sample's objects are adapted together (theme_adapt.assign_room),
+        the sample's objects are adapted together (theme_adapt.room_assignment),
         so the final samples are ranked on these. E_D of all the configurations'
         adapted palettes is computed in one call per category.
         """
@@ -354,7 +355,7 @@ def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: 
 
 def room_weights(nodes, objects=None) -> tuple:
     """Per node, the surface of its object's world bounding box (objects by name, else the Blender data's):
-    how much of the room it is, for theme_adapt.assign_room. An object not found weighs 1 m^2."""
+    how much of the room it is, for theme_adapt.room_assignment. An object not found weighs 1 m^2."""
     out = []
     for node in nodes:
         obj = (objects or {}).get(node.name)
@@ -375,7 +376,7 @@ def room_weights(nodes, objects=None) -> tuple:
 
 def room_adapted(sample, nodes, objects, db, keep=(), library=None) -> dict:
     """{node name: image object as the sample writes it}: the objects not kept adapted together toward
-    the sample's theme (theme_adapt.assign_room); strength 0 or no theme: as stored."""
+    the sample's theme (theme_adapt.room_assignment); strength 0 or no theme: as stored."""
     theme = sample.get("theme")
     strength = check_strength(sample.get("theme_strength", 0.0) if theme is not None else 0.0)
     choice = sample["choice"]
