@@ -69,7 +69,7 @@ DEFAULT_STRENGTH = 1.0  # chosen by `make eval-theme` (README, Theme strength): 
 THEME_WEIGHT = 4.0
 # How far, as a share of the strength, a natural part moves toward its theme colour inside its
 # category's gamut (natural_shifts). Chosen by `dev.eval.theme --tuning` (20 themes that are no test
-# theme): 0, 0.5 and 1 gave own 136.6, 131.7, 135.2, specificity 0.591, 0.554, 0.564 and plausibility
+# theme), at commit 094b8cd: 0, 0.5 and 1 gave own 136.6, 131.7, 135.2, specificity 0.591, 0.554, 0.564 and plausibility
 # -92.4, -92.8, -95.8.
 NATURAL_SHARE = 0.5
 # Spacing that keeps equal source lightnesses distinct points of the curve.
@@ -327,6 +327,17 @@ def _transfer_of(lay: Layout, theme, strength: float, picked) -> Transfer:
     return transfer_to(lay.sources, picked, strength)
 
 
+def reach_toward(gamut, sources, theme_lab) -> tuple:
+    """How far (0..1) each source (R, 3) gets toward each theme colour (T, 3) inside `gamut`, (R, T),
+    and how far from that colour it then stays, (R, T): what a natural part can do with a theme."""
+    sources = np.asarray(sources, dtype=np.float64).reshape(-1, 3)
+    r, t = len(sources), len(theme_lab)
+    reach = gamut.reach(np.repeat(sources, t, axis=0), np.tile(theme_lab, (r, 1))).reshape(r, t)
+    toward = theme_lab[None] - sources[:, None]
+    left = np.linalg.norm(sources[:, None] + reach[..., None] * toward - theme_lab[None], axis=-1)
+    return reach, left
+
+
 def natural_shifts(sources, categories, theme_lab, strength: float, gamut_of, picked=None) -> np.ndarray:
     """The CIELAB shift (Q, 3) of each natural part: toward the theme colour it can come nearest to.
 
@@ -336,7 +347,8 @@ def natural_shifts(sources, categories, theme_lab, strength: float, gamut_of, pi
     the category's gamut reaches; it goes to the one it gets nearest, moved by
     `strength` and never past the gamut's edge. So oak never turns teal, but a
     dark theme gets a dark wood and a pale one a pale wood; the swatch written
-    is the real one of its category nearest the moved colour. A main colour
+    is the real one of its category nearest the moved colour. It moves
+    NATURAL_SHARE of `strength` of the way. A main colour
     outside its gamut (an odd swatch) stays where it is. gamut_of(category):
     the Gamut, None for a category nothing bounds (it stays as it is).
     picked: (Q, 3) CIELAB, the colour each part goes toward (room_assignment's)
@@ -347,7 +359,6 @@ def natural_shifts(sources, categories, theme_lab, strength: float, gamut_of, pi
     if strength == 0 or gamut_of is None or not len(sources):
         return shifts
     categories = np.asarray(categories, dtype=object)
-    n = len(theme_lab)
     for category in sorted(set(categories.tolist())):
         gamut = gamut_of(category)
         if gamut is None:
@@ -359,12 +370,10 @@ def natural_shifts(sources, categories, theme_lab, strength: float, gamut_of, pi
             along = np.minimum(gamut.reach(src, goal), NATURAL_SHARE * strength)
             shifts[rows] = along[:, None] * (goal - src)
             continue
-        toward = theme_lab[None] - src[:, None]                                   # (R, 5, 3)
-        reach = gamut.reach(np.repeat(src, n, axis=0), np.tile(theme_lab, (len(rows), 1))).reshape(len(rows), n)
-        gap = np.linalg.norm(src[:, None] + reach[..., None] * toward - theme_lab[None], axis=-1)
-        best = gap.argmin(axis=1)                                                 # the first of equals
+        reach, left = reach_toward(gamut, src, theme_lab)
+        best = left.argmin(axis=1)                                                # the first of equals
         along = np.minimum(reach[np.arange(len(rows)), best], NATURAL_SHARE * strength)
-        shifts[rows] = along[:, None] * toward[np.arange(len(rows)), best]
+        shifts[rows] = along[:, None] * (theme_lab[best] - src)
     return shifts
 
 
@@ -626,44 +635,30 @@ def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) 
     """
     tl = theme_lab(theme)
     layouts = [layout(o) for o in image_objects] if layouts is None else list(layouts)
-    keys, sources, weight, cost, index = [], [], [], [], {}
-
-    def add(key, source, w, row):
-        if key not in index:
-            index[key] = len(keys)
-            keys.append(key)
-            sources.append(source)
-            weight.append(0.0)
-            cost.append(row)
-        weight[index[key]] += w
-
+    keys, sources, weight, category, index = [], [], [], [], {}
     for obj, w, lay in zip(image_objects, weights, layouts):
-        def share(k):
-            return max(float(w), 0.0) * max(float(getattr(obj.parts[k], "area", 1.0) or 0.0), 0.0)
-
-        for s, k in enumerate(lay.parts):
-            src = lay.sources[s]
-            add((obj.id, "r", s), src, share(k),
-                np.abs(src[0] - tl[:, 0]) + AB_WEIGHT * np.linalg.norm(src[1:] - tl[:, 1:], axis=-1))
-        for q, k in enumerate(lay.natural):
-            gamut = gamut_of(lay.natural_categories[q]) if gamut_of is not None else None
-            if gamut is not None:
-                add((obj.id, "n", q), lay.natural_sources[q], share(k), gamut)
+        groups = [((obj.id, "r", s), k, lay.sources[s], None) for s, k in enumerate(lay.parts)]
+        if gamut_of is not None:
+            groups += [((obj.id, "n", q), k, lay.natural_sources[q], lay.natural_categories[q])
+                       for q, k in enumerate(lay.natural) if gamut_of(lay.natural_categories[q]) is not None]
+        for key, k, source, cat in groups:
+            if key not in index:
+                index[key] = len(keys)
+                keys += [key]
+                sources += [source]
+                weight += [0.0]
+                category += [cat]
+            weight[index[key]] += max(float(w), 0.0) * max(float(getattr(obj.parts[k], "area", 1.0) or 0.0), 0.0)
+    sources = np.asarray(sources, dtype=np.float64).reshape(-1, 3)
+    cost = (np.abs(sources[:, None, 0] - tl[None, :, 0])
+            + AB_WEIGHT * np.linalg.norm(sources[:, None, 1:] - tl[None, :, 1:], axis=-1))
     # A natural group's cost: how far from each colour it stays once moved toward it as far as its gamut
-    # reaches; one reach per category for all its groups.
-    by_gamut = {}
-    for i, row in enumerate(cost):
-        if not isinstance(row, np.ndarray):
-            by_gamut.setdefault(id(row), (row, []))[1].append(i)
-    for gamut, rows in by_gamut.values():
-        src = np.asarray([sources[i] for i in rows], dtype=np.float64)
-        reach = gamut.reach(np.repeat(src, len(tl), axis=0), np.tile(tl, (len(rows), 1))).reshape(len(rows), -1)
-        left = np.linalg.norm(src[:, None] + reach[..., None] * (tl[None] - src[:, None]) - tl[None], axis=-1)
-        for i, row in zip(rows, left):
-            cost[i] = row
+    # reaches (one reach per category for all its groups).
+    for cat in sorted({c for c in category if c is not None}):
+        rows = [i for i, c in enumerate(category) if c == cat]
+        cost[rows] = reach_toward(gamut_of(cat), sources[rows], tl)[1]
     assigned = np.zeros(0, dtype=np.int64)
     if keys:
-        sources, cost = np.asarray(sources, dtype=np.float64), np.asarray(cost, dtype=np.float64)
         assigned = cost.argmin(axis=1)
         ranked = sorted(range(len(keys)), key=lambda i: (-weight[i], i))
         for tier in range(0, min(len(ranked), 2 * len(tl)), len(tl)):
