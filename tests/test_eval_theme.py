@@ -10,6 +10,9 @@ def test_the_tuning_themes_are_no_test_theme_and_have_the_same_kinds():
     tuning = eval_theme.tuning_themes()
     assert len(test) == len(tuning) == eval_theme.COOL + eval_theme.PASTEL + eval_theme.DARK + eval_theme.OTHER
     assert not {label for label, _, _ in test} & {label for label, _, _ in tuning}
+    # No theme twice, within a set or across them: the file holds some themes under two entries.
+    colours = [tuple(np.round(rgb, 4).ravel()) for _, _, rgb in test + tuning]
+    assert len(set(colours)) == len(colours)
     assert sorted(kind for _, kind, _ in test) == sorted(kind for _, kind, _ in tuning)
     for _, kind, rgb in tuning:
         assert eval_theme.theme_kind(rgb) == kind and rgb.shape == (5, 3)

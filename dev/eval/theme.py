@@ -104,8 +104,12 @@ def pick_themes(folder: Path = paths.PALETTES, want=None, skip=()) -> list:
     entries = json.loads((folder / THEME_FILE).read_text(encoding="utf-8"))
     want = want or {"cool": COOL, "pastel": PASTEL, "dark": DARK, "other": OTHER}
     got = {k: [] for k in want}
+    colours_of = [tuple(c.upper() for c in (e["colors"] if isinstance(e, dict) else e)) for e in entries]
+    # The file holds some themes twice under two entries: a copy would count one theme twice, and a
+    # skipped theme's copy would let a test theme into the tuning set.
+    seen = {colours_of[i] for i in range(len(entries)) if f"{THEME_FILE}[{i}]" in skip}
     for i, e in enumerate(entries):
-        if f"{THEME_FILE}[{i}]" in skip:
+        if f"{THEME_FILE}[{i}]" in skip or colours_of[i] in seen:
             continue
         colors = e["colors"] if isinstance(e, dict) else e
         if len(colors) != 5:
@@ -113,6 +117,7 @@ def pick_themes(folder: Path = paths.PALETTES, want=None, skip=()) -> list:
         rgb = np.array([parse_hex(c) for c in colors])
         if len({tuple(np.round(c, 3)) for c in rgb}) < 5:
             continue  # the bad-input tests cover themes of repeated colours
+        seen.add(colours_of[i])
         kind = theme_kind(rgb)
         if len(got[kind]) < want[kind]:
             got[kind].append((f"{THEME_FILE}[{i}]", kind, rgb))
