@@ -7,7 +7,8 @@
 Test set: the five sample scenes (samples/scenes/*/scene.json, built with
 bridge.scene_builder.build_room) x 20 themes of adobe_color_themes.json in
 the shared data (never database/themes/presets.json, which come from
-nice_color_palettes): the first themes in file order that are saturated
+nice_color_palettes): the first themes in file order (each one once: the
+file holds some themes twice) that are saturated
 cool (mean chroma >= 30, mean hue 120-320 degrees: teal, green, blue,
 violet), pastel (mean L >= 75, chroma 10-35), dark (mean L <= 35), then any
 others, COOL / PASTEL / DARK / OTHER of each.
