@@ -168,6 +168,17 @@ def lab_to_srgb(lab: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------- one object
 
 
+def _best_map(cost: np.ndarray, source_l: np.ndarray, theme_l: np.ndarray) -> np.ndarray | None:
+    """_best_maps of one set of P sources (cost (P, 5), inf where a colour is not allowed); None when
+    every map that keeps their lightness order takes a colour that is not allowed."""
+    maps = _injections(len(source_l), len(theme_l))
+    found = _best_maps(cost[None], np.asarray(source_l)[None], theme_l)[0]
+    order = np.argsort(source_l, kind="stable")
+    keeps = np.all(np.diff(theme_l[found][order]) >= -1e-9)
+    total = cost[np.arange(len(found)), found].sum()
+    return found if len(maps) and keeps and np.isfinite(total) else None
+
+
 @dataclass(frozen=True)
 class Layout:
     """What of an image object can be recoloured: computed once per image object.
@@ -661,9 +672,25 @@ def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) 
     if keys:
         assigned = cost.argmin(axis=1)
         ranked = sorted(range(len(keys)), key=lambda i: (-weight[i], i))
+        order_rank = _lightness_ranks(keys, sources)
+        done: list = []
         for tier in range(0, min(len(ranked), 2 * len(tl)), len(tl)):
             largest = ranked[tier:tier + len(tl)]
-            assigned[largest] = _best_maps(cost[largest][None], sources[largest, 0][None], tl[:, 0])[0]
+            allowed = _keeps_object_order(largest, done, keys, order_rank, assigned, tl)
+            # Equal lightnesses of one object's parts in the order transfer_to keeps them (part order).
+            tier_l = sources[largest, 0] + _EPS * np.array([order_rank.get(keys[i], 0) for i in largest])
+            found = _best_map(np.where(allowed, cost[largest], np.inf), tier_l, tl[:, 0])
+            if found is not None:
+                assigned[largest] = found
+            else:  # no one-to-one map keeps every object's order: each its best allowed colour
+                for i in largest:
+                    assigned[i] = _best_allowed(i, done, keys, order_rank, assigned, tl, cost)
+                    done.append(i)
+                continue
+            done += largest
+        for i in ranked[2 * len(tl):]:
+            assigned[i] = _best_allowed(i, done, keys, order_rank, assigned, tl, cost)
+            done.append(i)
     out = []
     for obj, lay in zip(image_objects, layouts):
         picked = (tl[assigned[[index[(obj.id, "r", s)] for s in range(len(lay.parts))]]]
@@ -672,6 +699,47 @@ def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) 
                             else lay.natural_sources[q] for q in range(len(lay.natural))]).reshape(-1, 3)
         out.append((picked, natural))
     return out
+
+
+def _lightness_ranks(keys, sources) -> dict:
+    """Per recolourable group key, its rank among its image object's recolourable parts by source
+    lightness (ties by part order): the order transfer_to keeps."""
+    by_object: dict = {}
+    for i, key in enumerate(keys):
+        if key[1] == "r":
+            by_object.setdefault(key[0], []).append(i)
+    ranks = {}
+    for members in by_object.values():
+        members.sort(key=lambda i: (sources[i, 0], keys[i][2]))
+        ranks.update({keys[i]: r for r, i in enumerate(members)})
+    return ranks
+
+
+def _keeps_object_order(groups, done, keys, ranks, assigned, tl) -> np.ndarray:
+    """(len(groups), 5): which theme colours each group may take so that, with the colours the groups
+    in `done` took, every image object's recolourable parts keep their lightness order. A part whose
+    colour broke it would have its lightness swapped with another's by transfer_to's monotonic curve,
+    and both would be written off their theme colours."""
+    allowed = np.ones((len(groups), len(tl)), dtype=bool)
+    for g, i in enumerate(groups):
+        key = keys[i]
+        if key[1] != "r":
+            continue
+        for j in done:
+            other = keys[j]
+            if other[1] != "r" or other[0] != key[0]:
+                continue
+            picked_l = tl[assigned[j], 0]
+            if ranks[other] < ranks[key]:
+                allowed[g] &= tl[:, 0] >= picked_l - 1e-9
+            else:
+                allowed[g] &= tl[:, 0] <= picked_l + 1e-9
+    return allowed
+
+
+def _best_allowed(i, done, keys, ranks, assigned, tl, cost) -> int:
+    allowed = _keeps_object_order([i], done, keys, ranks, assigned, tl)[0]
+    return int(np.where(allowed, cost[i], np.inf).argmin()) if allowed.any() else int(cost[i].argmin())
 
 
 # ---------------------------------------------------------------- walls and floors

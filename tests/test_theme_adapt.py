@@ -405,3 +405,29 @@ def test_a_rooms_large_natural_part_takes_a_theme_colour_it_can_come_near(db, li
     assert np.allclose(alone[0], tl[int(np.argmin(left))])
     room = ta.Adapter(gamut_of=lib.gamut).room([wardrobe, sofa], [9.0, 3.0], theme, 1.0)
     assert not np.allclose(room[0].palette.colors, wardrobe.palette.colors)
+
+
+def test_a_rooms_colours_keep_every_objects_lightness_order(db, lib):
+    """room_assignment: the parts of one image object that fall in different tiers of the room still take
+    colours in their lightness order, so the monotonic lightness curve leaves each on its theme colour
+    (a darker part given the lighter colour would have its lightness swapped and both be off theme)."""
+    rng = np.random.default_rng(0)
+    pool = adaptable(db, min_parts=2)
+    others = adaptable(db)
+    themes = THEMES + [parse_theme("#B8ECD7 #083643 #B1E001 #CEF09D #476C5E")]
+    checked = 0
+    for _ in range(60):
+        objs = [pool[i] for i in rng.choice(len(pool), 4, replace=False)]
+        objs += [others[i] for i in rng.choice(len(others), 5, replace=False)]
+        weights = list(rng.uniform(0.5, 8.0, len(objs)))
+        for theme in themes:
+            for o, (picked, _) in zip(objs, ta.room_assignment(objs, weights, theme, gamut_of=lib.gamut)):
+                lay = ta.layout(o)
+                if len(lay.parts) < 2:
+                    continue
+                order = np.argsort(lay.sources[:, 0], kind="stable")
+                assert np.all(np.diff(picked[order, 0]) >= -1e-9), o.id
+                # so at full strength each part goes exactly to its colour
+                assert np.allclose(ta.transfer_to(lay.sources, picked, 1.0).targets, picked)
+                checked += 1
+    assert checked > 500
