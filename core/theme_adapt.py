@@ -634,7 +634,12 @@ def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) 
     total cost among the maps that keep their lightness order (as assign
     does within one object), the next PALETTE_SIZE likewise, every other the
     colour of least cost. So a room's few large pieces spread over the theme
-    instead of each landing on the theme colour nearest it.
+    instead of each landing on the theme colour nearest it. A group in a
+    later tier, or after them, takes only colours that keep its image
+    object's recolourable parts in their lightness order with the colours
+    its parts already took: the monotonic lightness curve (transfer_to)
+    would otherwise swap two parts' lightnesses, and write both with one
+    theme colour's hue and another's lightness.
 
     A recolourable part's cost is |dL| + AB_WEIGHT |d(a, b)| to the colour. A
     natural part takes part only with gamut_of (category -> Gamut) and where
