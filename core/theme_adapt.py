@@ -168,15 +168,27 @@ def lab_to_srgb(lab: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------- one object
 
 
-def _best_map(cost: np.ndarray, source_l: np.ndarray, theme_l: np.ndarray) -> np.ndarray | None:
-    """_best_maps of one set of P sources (cost (P, 5), inf where a colour is not allowed); None when
-    every map that keeps their lightness order takes a colour that is not allowed."""
+def _best_map(cost: np.ndarray, source_l: np.ndarray, theme_l: np.ndarray, objects=None) -> np.ndarray | None:
+    """The one-to-one map of P sources (cost (P, 5), inf where a colour is not allowed) of least total
+    cost among those that keep the sources' lightness order, or with `objects` (one key per source) only
+    that of the sources of one object; None when every such map takes a colour that is not allowed."""
     maps = _injections(len(source_l), len(theme_l))
-    found = _best_maps(cost[None], np.asarray(source_l)[None], theme_l)[0]
-    order = np.argsort(source_l, kind="stable")
-    keeps = np.all(np.diff(theme_l[found][order]) >= -1e-9)
-    total = cost[np.arange(len(found)), found].sum()
-    return found if len(maps) and keeps and np.isfinite(total) else None
+    if not len(maps):
+        return None
+    source_l = np.asarray(source_l, dtype=np.float64)
+    index = np.arange(len(source_l))
+    total = cost[index[None, :], maps].sum(axis=1)                                     # (M,)
+    # i below j in the stable lightness order (equal lightnesses in source order)
+    lighter = (source_l[:, None] < source_l[None, :]) | ((source_l[:, None] == source_l[None, :])
+                                                          & (index[:, None] < index[None, :]))
+    if objects is not None:
+        keys = np.asarray([str(o) for o in objects], dtype=object)
+        lighter &= keys[:, None] == keys[None, :]
+    mapped = theme_l[maps]                                                             # (M, P)
+    broken = (mapped[:, :, None] > mapped[:, None, :] + 1e-9) & lighter[None]
+    total = np.where(broken.any(axis=(1, 2)), np.inf, total)
+    best = int(total.argmin())  # the first of equal costs: deterministic
+    return maps[best] if np.isfinite(total[best]) else None
 
 
 @dataclass(frozen=True)
@@ -639,7 +651,11 @@ def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) 
     object's recolourable parts in their lightness order with the colours
     its parts already took: the monotonic lightness curve (transfer_to)
     would otherwise swap two parts' lightnesses, and write both with one
-    theme colour's hue and another's lightness.
+    theme colour's hue and another's lightness. Where that leaves no map of a
+    tier that keeps the whole tier's lightness order (a group pinned to the
+    colour its object's lighter part took), the tier is still one-to-one,
+    each object's parts in their order; only where no one-to-one map is
+    allowed does each group take its best allowed colour.
 
     A recolourable part's cost is |dL| + AB_WEIGHT |d(a, b)| to the colour. A
     natural part takes part only with gamut_of (category -> Gamut) and where
@@ -684,7 +700,10 @@ def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) 
             allowed = _keeps_object_order(largest, done, keys, order_rank, assigned, tl)
             # Equal lightnesses of one object's parts in the order transfer_to keeps them (part order).
             tier_l = sources[largest, 0] + _EPS * np.array([order_rank.get(keys[i], 0) for i in largest])
-            found = _best_map(np.where(allowed, cost[largest], np.inf), tier_l, tl[:, 0])
+            tier_cost = np.where(allowed, cost[largest], np.inf)
+            found = _best_map(tier_cost, tier_l, tl[:, 0])
+            if found is None:  # one-to-one still, each object's parts in their order, the tier's not
+                found = _best_map(tier_cost, tier_l, tl[:, 0], [keys[i][0] for i in largest])
             if found is not None:
                 assigned[largest] = found
             else:  # no one-to-one map keeps every object's order: each its best allowed colour

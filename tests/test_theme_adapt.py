@@ -431,3 +431,43 @@ def test_a_rooms_colours_keep_every_objects_lightness_order(db, lib):
                 assert np.allclose(ta.transfer_to(lay.sources, picked, 1.0).targets, picked)
                 checked += 1
     assert checked > 500
+
+
+def test_a_tier_stays_one_to_one_when_an_object_pins_one_of_its_groups(db):
+    """room_assignment: when an object's part in the second tier must take the colour its lighter part took
+    in the first, no map of that tier keeps the whole tier's lightness order; the tier still takes five
+    distinct colours (each object's parts in their order), instead of each group its nearest colour, which
+    once put a living room's TV stand, sofa frame, bookcase and side table all in the theme's darkest."""
+    theme = parse_theme("#2F2933 #01A2A6 #29D9C2 #BDF271 #FFFFA6")
+    darkest = int(np.argmin(srgb_to_lab(theme)[:, 0]))
+
+    def main_l(o):
+        return float(ta.layout(o).sources[0, 0])
+
+    pinned = next(o for o in adaptable(db, min_parts=2) if len(ta.layout(o).parts) == 2
+                  and 25 < ta.layout(o).sources[0, 0] < 55 and ta.layout(o).sources[1, 0] < ta.layout(o).sources[0, 0] - 5
+                  and all(o.parts[k].area > 0.05 for k in ta.layout(o).parts))
+    lay = ta.layout(pinned)
+    light_l, dark_l = lay.sources[0, 0], lay.sources[1, 0]
+    single = [o for o in adaptable(db) if len(ta.layout(o).parts) == 1 and o.parts[ta.layout(o).parts[0]].area > 0.05]
+    lighter = [o for o in single if main_l(o) > light_l + 10][:4]
+    darker = [o for o in single if main_l(o) < dark_l - 5][:1]
+    middle = [o for o in single if main_l(o) > dark_l + 5 and o not in lighter][:3]
+    assert len(lighter) == 4 and len(darker) == 1 and len(middle) == 3
+
+    def weight(o, k, target):  # the object weight that gives part k the group weight `target`
+        return target / o.parts[k].area
+
+    objs = [pinned] + lighter + darker + middle
+    weights = [weight(pinned, lay.parts[0], 100.0)]
+    weights += [weight(o, ta.layout(o).parts[0], 90.0 - 5 * n) for n, o in enumerate(lighter)]
+    weights += [weight(o, ta.layout(o).parts[0], 30.0 - 2 * n) for n, o in enumerate(darker + middle)]
+    dark_weight = 100.0 / pinned.parts[lay.parts[0]].area * pinned.parts[lay.parts[1]].area
+    assert dark_weight < 24.0, "the pinned object's darker part must fall in the second tier"
+    picked = ta.room_assignment(objs, weights, theme)
+    index = [int(np.argmin(np.linalg.norm(srgb_to_lab(theme) - colour, axis=1)))
+             for colours, _ in picked for colour in colours]
+    pinned_light, pinned_dark = index[0], index[1]
+    assert pinned_light == darkest and pinned_dark == darkest
+    second_tier = [pinned_dark] + index[6:]
+    assert len(set(second_tier)) == 5, second_tier
