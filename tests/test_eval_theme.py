@@ -24,3 +24,25 @@ def test_the_tuning_themes_are_no_test_theme_and_have_the_same_kinds():
                for t in scheme.preset_themes()}
     for _, _, rgb in test + tuning:
         assert tuple(np.round(rgb, 3).ravel()) not in presets
+
+
+def test_seed_spread_gives_each_seeds_figures_and_counts_the_checks_it_meets():
+    """The other K-means starts' figures are the means over renders of their own palettes' distances, and a
+    check met with seed 0 but not with the others counts once."""
+    n = len(eval_theme.SPREAD_SEEDS)
+    # adapted beats Retexture by Theme with seed 0 (100 against 110) and loses with every other seed.
+    own0 = {"no_theme": 300.0, "paper": 250.0, "retexture_by_theme": 110.0, "adapted": 100.0}
+    rows, summary = {}, {}
+    for m, own in own0.items():
+        other = 200.0
+        seeds = [(own + (30.0 if m == "adapted" else 0.0), other)] * n
+        rows[m] = [{"own": own, "other": other, "seeds": seeds}, {"own": own, "other": other, "seeds": seeds}]
+        summary[m] = {"own": own, "other": other, "specificity": own / other, "plausibility": -90.0 if m == "adapted"
+                      else -100.0, "natural_ok": 1.0}
+    spread = eval_theme.seed_spread(rows, summary, {"a": 0.1})
+    assert spread["seeds"] == [0, *eval_theme.SPREAD_SEEDS]
+    assert spread["methods"]["adapted"]["own"] == [100.0] + [130.0] * n
+    assert spread["methods"]["adapted"]["specificity"] == [0.5] + [0.65] * n
+    assert spread["checks_met_at_seeds"]["own <= retexture_by_theme"] == 1
+    assert spread["checks_met_at_seeds"]["specificity <= 0.5"] == 1
+    assert spread["checks_met_at_seeds"]["natural_ok = 1"] == n + 1

@@ -45,6 +45,11 @@ Figures per method, means over scenes x themes:
                 colour lies in its category's gamut (core.textures.in_natural_gamut)
   time          adapted: recommend + plan + write per scene (app.recommend.recommend), warm,
                 median of WARM_RUNS themes after a warm-up run
+The paper's palette is one K-means run (seed 0); `seed_spread` gives own and
+specificity of the main methods with the same renders' palettes from four
+other K-means starts (SPREAD_SEEDS), and at how many of the five seeds each
+check holds: a figure that moves by more than a difference between methods
+between seeds does not tell them apart.
 """
 
 from __future__ import annotations
@@ -75,6 +80,9 @@ WORLD_STRENGTH = 1.0
 WARM_RUNS = 3
 METHODS = ("no_theme", "paper", "retexture_by_theme", "adapted")
 SHEET_THEMES = 4
+# K-means seeds of the render palette besides the paper's single run (seed 0): the same pixels give another
+# palette with another start, and the figures of every seed show how far that alone moves them.
+SPREAD_SEEDS = (1, 2, 3, 4)
 TARGETS = "specificity <= 0.5; own <= retexture_by_theme's, <= 0.5 x no_theme's, < paper's; " \
           "plausibility > retexture_by_theme's; natural_ok = 1.0; time < 0.3 s per scene"
 
@@ -220,6 +228,23 @@ def render_palette(path: Path) -> tuple:
     return pal.colors, pal.weights, int(len(visible))
 
 
+def seed_palettes(path: Path) -> list:
+    """The render's palette with each of SPREAD_SEEDS' K-means starts, [(5, 3)]."""
+    import bpy
+
+    from furniture_colorizer.core.palette import extract_palette
+
+    image = bpy.data.images.load(str(path), check_existing=False)
+    try:
+        px = np.empty(len(image.pixels), dtype=np.float32)
+        image.pixels.foreach_get(px)
+    finally:
+        bpy.data.images.remove(image)
+    px = px.reshape(-1, 4).astype(np.float64)
+    visible = px[px[:, 3] > 0, :3]
+    return [extract_palette(visible, seed=seed).colors.tolist() for seed in SPREAD_SEEDS]
+
+
 def written_slots(obj, lib):
     """[(category, area, colours (n, 3), weights (n,))] of the object's material slots as written."""
     from furniture_colorizer.bridge import materials, mesh, slots
@@ -354,7 +379,14 @@ def cached_render(cache: dict, scene: str, furniture) -> tuple:
         pal, weights, visible = render_palette(path)
         found = {"palette": np.asarray(pal).tolist(), "weights": np.asarray(weights).tolist(), "visible": visible}
         cache[key] = found
+    if found.get("seeds") != list(SPREAD_SEEDS):
+        found["seed_palettes"], found["seeds"] = seed_palettes(path), list(SPREAD_SEEDS)
     return np.asarray(found["palette"]), np.asarray(found["weights"]), int(found["visible"]), path
+
+
+def cached_seed_palettes(cache: dict, path: Path) -> list:
+    """SPREAD_SEEDS' palettes of a render cached_render returned (its file is named by its state)."""
+    return [np.asarray(p) for p in cache[path.stem]["seed_palettes"]]
 
 
 # --- one method ---------------------------------------------------------------------------------------
@@ -442,8 +474,11 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
                         no_theme = (pal, weights, visible, written, path)
                 own = theme_distance(theme, pal)
                 other = [theme_distance(u, pal) for j, u in enumerate(theme_rgb) if j != t]
+                seeds = [(theme_distance(theme, p), float(np.mean([theme_distance(u, p) for j, u in enumerate(theme_rgb)
+                                                                  if j != t])))
+                         for p in cached_seed_palettes(cache, path)]
                 rows[method].append({"scene": scene, "theme": t, "own": own, "other": float(np.mean(other)),
-                                     **written})
+                                     "seeds": seeds, **written})
                 renders.append({"scene": scene, "theme": t, "method": method,
                                 "path": str(path.relative_to(paths.ROOT)), "visible_pixels": visible,
                                 "palette": [to_hex(c) for c in pal], "own": round(own, 2)})
@@ -476,6 +511,7 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
         "render": {"size": list(RENDER), "samples": SAMPLES, "engine": "CYCLES", "view_transform": "Standard",
                    "furniture_only": True},
         "checks": checks(summary, times),
+        "seed_spread": seed_spread(rows, summary, times),
         "seconds": round(time.perf_counter() - start, 1),
         "renders": renders,
         "contact_sheet": str(sheet_path.relative_to(paths.ROOT)) if sheet_path.is_relative_to(paths.ROOT)
@@ -530,6 +566,26 @@ def checks(summary: dict, times: dict) -> dict:
         "time < 0.3 s per scene": [worst < 0.3, worst],
     }
     return {k: {"met": bool(v[0]), "value": v[1]} for k, v in out.items()}
+
+
+def seed_spread(rows: dict, summary: dict, times: dict) -> dict:
+    """own and specificity of the main methods with each K-means seed of the render palettes (0, the
+    figures above, then SPREAD_SEEDS), and at how many of those seeds each check holds."""
+    per_seed = []
+    for s in range(len(SPREAD_SEEDS)):
+        figures = {}
+        for m in METHODS:
+            own = [r["seeds"][s][0] for r in rows[m]]
+            other = [r["seeds"][s][1] for r in rows[m]]
+            figures[m] = {**summary[m], "own": round(float(np.mean(own)), 2),
+                          "specificity": round(float(np.mean(own) / np.mean(other)), 4)}
+        per_seed.append(figures)
+    every = [summary] + per_seed
+    met = {name: sum(checks(f, times)[name]["met"] for f in every) for name in checks(summary, times)}
+    return {"seeds": [0, *SPREAD_SEEDS],
+            "methods": {m: {"own": [f[m]["own"] for f in every], "specificity": [f[m]["specificity"] for f in every]}
+                        for m in METHODS},
+            "checks_met_at_seeds": met}
 
 
 def to_hex(c) -> str:
@@ -614,6 +670,11 @@ def main(argv=None) -> int:
         for name, figures in list(report["strengths"]["baselines"].items()) + list(report["strengths"]["adapted"].items()):
             print(f"  {name:20s} own {figures['own']:7.1f}  specificity {figures['specificity']:.3f}  "
                   f"plausibility {figures['plausibility']}")
+    spread = report["seed_spread"]
+    print(f"with K-means seeds {spread['seeds']} of the render palettes:")
+    for method, figures in spread["methods"].items():
+        print(f"  {method:20s} own {figures['own']}  specificity {figures['specificity']}")
+    print(f"  checks met at how many of the {len(spread['seeds'])} seeds: {spread['checks_met_at_seeds']}")
     print(f"time per scene (s): {report['time_per_scene_s']}; {report['seconds']} s in all")
     if report["reproducible"]:
         r = report["reproducible"]
