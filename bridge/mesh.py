@@ -34,6 +34,25 @@ def read_mesh(mesh) -> MeshArrays:
     return MeshArrays(vertices.reshape(-1, 3), loop_vertices, starts, totals, areas.astype(np.float64), mat_idx)
 
 
+def positions_and_corners(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(positions (V*3) float32, corner vertices (L) int32): raw attribute reads where Blender has them,
+    else the slower RNA ones."""
+    positions = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    corners = np.empty(len(mesh.loops), dtype=np.int32)
+    attributes = mesh.attributes
+    position = attributes.get("position")
+    if position is not None and position.data_type == "FLOAT_VECTOR" and len(position.data) == len(mesh.vertices):
+        position.data.foreach_get("vector", positions)
+    else:
+        mesh.vertices.foreach_get("co", positions)
+    corner_vert = attributes.get(".corner_vert")
+    if corner_vert is not None and corner_vert.data_type == "INT" and len(corner_vert.data) == len(mesh.loops):
+        corner_vert.data.foreach_get("value", corners)
+    else:
+        mesh.loops.foreach_get("vertex_index", corners)
+    return positions, corners
+
+
 def _material_index_attribute(mesh):
     """The mesh's material_index attribute when it is the one Blender keeps them in, else None (none set yet)."""
     attr = mesh.attributes.get("material_index")

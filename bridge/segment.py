@@ -20,6 +20,7 @@ import numpy as np
 from ..core import roles, segmentation, single_piece
 from ..core.face_labels import FaceLabelError
 from .cache import load_cached
+from .mesh import positions_and_corners
 
 BUNDLED = Path(__file__).resolve().parents[1] / "database" / "segmentation"
 BUNDLED_FACES = Path(__file__).resolve().parents[1] / "database" / "face_labels"
@@ -65,20 +66,8 @@ def load_face_classifiers(folder: Path) -> single_piece.FaceClassifierSet:
 def _raw_arrays(mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(positions (V*3), corner vertices (L), polygon of each loop triangle (T)) of a mesh whose loop
     triangles are up to date: raw attribute reads where Blender has them, else the slower RNA ones."""
-    positions = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-    corners = np.empty(len(mesh.loops), dtype=np.int32)
+    positions, corners = positions_and_corners(mesh)
     tri_polygon = np.empty(len(mesh.loop_triangles), dtype=np.int32)
-    attributes = mesh.attributes
-    position = attributes.get("position")
-    if position is not None and position.data_type == "FLOAT_VECTOR" and len(position.data) == len(mesh.vertices):
-        position.data.foreach_get("vector", positions)
-    else:
-        mesh.vertices.foreach_get("co", positions)
-    corner_vert = attributes.get(".corner_vert")
-    if corner_vert is not None and corner_vert.data_type == "INT" and len(corner_vert.data) == len(mesh.loops):
-        corner_vert.data.foreach_get("value", corners)
-    else:
-        mesh.loops.foreach_get("vertex_index", corners)
     polygons = getattr(mesh, "loop_triangle_polygons", None)
     if polygons is not None and len(polygons) == len(tri_polygon):
         polygons.foreach_get("value", tri_polygon)

@@ -5,13 +5,22 @@ surface, so a swatch's real-world tile size gives world-scale tiling on any
 object. The object's own maps stay untouched for its original materials.
 """
 
+import hashlib
+from collections import OrderedDict
+
 import numpy as np
 
 from ..core import components
 from ..core import uv as core_uv
-from .mesh import read_mesh, world_area_scale
+from .mesh import positions_and_corners, read_mesh, world_area_scale
 
 UV_LAYER = "FCOL_UV"
+# The layers made, by what they are made from: Restore removes the layer (and gives back a shared mesh, so
+# the next write works on a new copy), and the next write, a new recommendation on the restored scene, made
+# it again from scratch (components, metre scaling, xatlas where the mesh has no usable map): on the meeting
+# room most of that write's quarter second.
+MADE_BYTES = 256 * 2**20  # at most this much of them kept (the oldest go first)
+_made: OrderedDict = OrderedDict()  # digest of the geometry, scale and maps -> (how, float32 uvs)
 
 
 def _layer_uvs(layer, n_loops):
@@ -25,11 +34,48 @@ def ensure_uv_layer(obj) -> str:
     mesh = obj.data
     if UV_LAYER in mesh.uv_layers:
         return "kept"
-    arrays = read_mesh(mesh)
-    areas_m2 = arrays.polygon_areas * world_area_scale(obj)
+    scale = world_area_scale(obj)
+    layers = [_layer_uvs(layer, len(mesh.loops)) for layer in mesh.uv_layers]
+    digest = _inputs_digest(mesh, scale, layers)
+    found = _made.get(digest)
+    if found is not None:
+        _made.move_to_end(digest)
+        how, uvs = found
+    else:
+        arrays = read_mesh(mesh)
+        how, uvs = _make_uvs(arrays, arrays.polygon_areas * scale, layers)
+        _made[digest] = (how, uvs)
+        while len(_made) > 1 and sum(u.nbytes for _, u in _made.values()) > MADE_BYTES:
+            _made.popitem(last=False)
+    active = mesh.uv_layers.active_index if mesh.uv_layers else -1
+    render = next((i for i, l in enumerate(mesh.uv_layers) if l.active_render), -1)
+    layer = mesh.uv_layers.new(name=UV_LAYER, do_init=False)
+    layer.data.foreach_set("uv", uvs)
+    # A new layer must not take over the user's active or render map.
+    if active >= 0:
+        mesh.uv_layers.active_index = active
+    if render >= 0:
+        mesh.uv_layers[render].active_render = True
+    return how
+
+
+def _inputs_digest(mesh, scale, layers) -> bytes:
+    """What the layer is made from: the geometry (positions, corners, polygons), the object's scale and the
+    mesh's own maps."""
+    positions, corners = positions_and_corners(mesh)
+    starts = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_start", starts)
+    h = hashlib.blake2b(digest_size=16)
+    for array in (positions, corners, starts, np.asarray(scale, dtype=np.float64), *layers):
+        h.update(np.ascontiguousarray(array).tobytes())
+        h.update(b"|")
+    return h.digest()
+
+
+def _make_uvs(arrays, areas_m2, layers) -> tuple:
+    """(how, metre-scaled corner UVs): the first usable map of the mesh, else xatlas's."""
     source = None
-    for layer in mesh.uv_layers:
-        uvs = _layer_uvs(layer, len(mesh.loops))
+    for uvs in layers:
         if core_uv.is_usable(uvs, arrays.loop_starts, arrays.loop_totals, arrays.polygon_areas):
             source = ("existing", uvs)
             break
@@ -40,16 +86,9 @@ def ensure_uv_layer(obj) -> str:
     pieces = components.polygon_components(arrays.vertices, arrays.loop_vertices, arrays.loop_starts,
                                            arrays.loop_totals)
     uvs = core_uv.scale_to_metres(uvs, arrays.loop_starts, arrays.loop_totals, areas_m2, pieces)
-    active = mesh.uv_layers.active_index if mesh.uv_layers else -1
-    render = next((i for i, l in enumerate(mesh.uv_layers) if l.active_render), -1)
-    layer = mesh.uv_layers.new(name=UV_LAYER, do_init=False)
-    layer.data.foreach_set("uv", uvs.astype(np.float32).reshape(-1))
-    # A new layer must not take over the user's active or render map.
-    if active >= 0:
-        mesh.uv_layers.active_index = active
-    if render >= 0:
-        mesh.uv_layers[render].active_render = True
-    return how
+    uvs = np.ascontiguousarray(uvs, dtype=np.float32).reshape(-1)
+    uvs.setflags(write=False)
+    return how, uvs
 
 
 def remove_uv_layer(obj):

@@ -114,3 +114,40 @@ def test_swatch_material_tiles_at_the_swatch_size_with_category_physics(empty_sc
     fabric = materials.swatch_material(next(s for s in lib.swatches if s.category == "fabric"))
     bsdf = next(n for n in fabric.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
     assert bsdf.inputs["Sheen Weight"].default_value > 0
+
+
+def test_a_restored_object_gets_the_same_layer_again_and_a_changed_one_a_new_one(sofa):
+    """The layer is remembered by what it is made from: after Restore removes it the next write puts back the
+    very same UVs, while a moved vertex or another scale makes it anew."""
+    def layer_uvs(obj):
+        layer = obj.data.uv_layers[uv.UV_LAYER]
+        out = np.empty(len(layer.data) * 2, dtype=np.float32)
+        layer.data.foreach_get("uv", out)
+        return out
+
+    uv.ensure_uv_layer(sofa)
+    first = layer_uvs(sofa)
+    uv.remove_uv_layer(sofa)
+    uv._made.clear()
+    uv.ensure_uv_layer(sofa)
+    np.testing.assert_array_equal(layer_uvs(sofa), first)  # made again from scratch: the same
+    remembered = len(uv._made)
+    uv.remove_uv_layer(sofa)
+    uv.ensure_uv_layer(sofa)
+    assert len(uv._made) == remembered  # remembered, not made again
+    np.testing.assert_array_equal(layer_uvs(sofa), first)
+
+    uv.remove_uv_layer(sofa)
+    sofa.scale = (2.0, 2.0, 2.0)
+    bpy.context.view_layer.update()
+    uv.ensure_uv_layer(sofa)
+    assert len(uv._made) == remembered + 1
+    doubled = layer_uvs(sofa)
+    assert np.ptp(doubled) == pytest.approx(2.0 * np.ptp(first), rel=0.05)  # two metres where there was one
+
+    uv.remove_uv_layer(sofa)
+    sofa.scale = (1.0, 1.0, 1.0)
+    sofa.data.vertices[0].co.x += 0.5
+    bpy.context.view_layer.update()
+    uv.ensure_uv_layer(sofa)
+    assert len(uv._made) == remembered + 2

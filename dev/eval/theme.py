@@ -408,12 +408,18 @@ def apply_method(method: str, objects, theme, strength: float):
     theme = [tuple(float(v) for v in c) for c in theme]
     clock = time.perf_counter()
     if method == "retexture_by_theme":
-        app_retexture.retexture(objects, theme, app.Options())
+        result = app_retexture.retexture(objects, theme, app.Options())
     else:
         options = {"no_theme": app.Options(scheme_gamma=0.0, theme_strength=0.0),
                    "paper": app.Options(theme_strength=0.0)}.get(method, app.Options(theme_strength=strength))
-        app_recommend.recommend([], theme, options, scene=bpy.context.scene)
-    return time.perf_counter() - clock
+        result = app_recommend.recommend([], theme, options, scene=bpy.context.scene)
+    seconds = time.perf_counter() - clock
+    _last_timings.clear()
+    _last_timings.update(getattr(result, "timings", {}) or {})
+    return seconds
+
+
+_last_timings: dict = {}  # the stages of the last apply_method (the action's Result.timings)
 
 
 def summarise(rows: list, themes: list) -> dict:
@@ -449,15 +455,20 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
     methods = list(METHODS) + [f"adapted_{s:g}" for s in strengths if s != DEFAULT_STRENGTH]
     rows = {m: [] for m in methods}
     renders = []
-    times = {}
+    times, time_stages = {}, {}
     cache = load_cache()
     sheet = {}
     for scene in scenes:
         objects, furniture = build_scene(scene)
         # Warm-up (features, energies), then the timed runs of the adapted method on other themes.
         apply_method("adapted", objects, theme_rgb[-1], DEFAULT_STRENGTH)
-        runs = [apply_method("adapted", objects, theme_rgb[(-2 - k) % len(theme_rgb)], DEFAULT_STRENGTH) for k in range(WARM_RUNS)]
+        runs, stages = [], []
+        for k in range(WARM_RUNS):
+            runs.append(apply_method("adapted", objects, theme_rgb[(-2 - k) % len(theme_rgb)], DEFAULT_STRENGTH))
+            stages.append({**_last_timings, "start": runs[-1] - sum(_last_timings.values())})  # the MRF built
         times[scene] = round(statistics.median(runs), 4)
+        time_stages[scene] = {k: round(statistics.median(t.get(k, 0.0) for t in stages), 4)
+                              for k in ("start", "sample", "plan", "write")}
         no_theme = None
         for t, (label, kind, theme) in enumerate(themes):
             for method in methods:
@@ -481,7 +492,8 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
                                      "seeds": seeds, **written})
                 renders.append({"scene": scene, "theme": t, "method": method,
                                 "path": str(path.relative_to(paths.ROOT)), "visible_pixels": visible,
-                                "palette": [to_hex(c) for c in pal], "own": round(own, 2)})
+                                "palette": [to_hex(c) for c in pal], "own": round(own, 2),
+                                "own_other_seeds": [round(o, 2) for o, _ in seeds]})
                 if t < SHEET_THEMES and method in METHODS:
                     sheet[(scene, t, method)] = path
         files.write_json(CACHE_FILE, cache)
@@ -503,6 +515,7 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
         "strengths": {"themes": [t for t in range(len(themes)) if t % strength_every == 0],
                       "adapted": dict(sorted(compared.items())), "baselines": subset} if strengths else None,
         "time_per_scene_s": times,
+        "time_per_scene_stages_s": time_stages,
         "themes": [{"source": label, "kind": kind, "colors": [to_hex(c) for c in rgb]} for label, kind, rgb in themes],
         "scenes": list(scenes),
         "inputs": inputs,
@@ -582,8 +595,12 @@ def seed_spread(rows: dict, summary: dict, times: dict) -> dict:
         per_seed.append(figures)
     every = [summary] + per_seed
     met = {name: sum(checks(f, times)[name]["met"] for f in every) for name in checks(summary, times)}
+    def render_std(m):  # a render's own over the seeds (standard deviation), mean over the renders
+        return round(float(np.mean([np.std([r["own"]] + [o for o, _ in r["seeds"]]) for r in rows[m]])), 2)
+
     return {"seeds": [0, *SPREAD_SEEDS],
-            "methods": {m: {"own": [f[m]["own"] for f in every], "specificity": [f[m]["specificity"] for f in every]}
+            "methods": {m: {"own": [f[m]["own"] for f in every], "specificity": [f[m]["specificity"] for f in every],
+                            "render_own_std": render_std(m)}
                         for m in METHODS},
             "checks_met_at_seeds": met}
 
@@ -673,9 +690,11 @@ def main(argv=None) -> int:
     spread = report["seed_spread"]
     print(f"with K-means seeds {spread['seeds']} of the render palettes:")
     for method, figures in spread["methods"].items():
-        print(f"  {method:20s} own {figures['own']}  specificity {figures['specificity']}")
+        print(f"  {method:20s} own {figures['own']}  specificity {figures['specificity']}  "
+              f"one render's own over the seeds: std {figures['render_own_std']}")
     print(f"  checks met at how many of the {len(spread['seeds'])} seeds: {spread['checks_met_at_seeds']}")
     print(f"time per scene (s): {report['time_per_scene_s']}; {report['seconds']} s in all")
+    print(f"  by stage (s): {report['time_per_scene_stages_s']}")
     if report["reproducible"]:
         r = report["reproducible"]
         print(f"against the report it replaced: inputs equal {r['inputs_equal']}, figures equal {r['figures_equal']}, "
