@@ -397,7 +397,8 @@ def restore(objects) -> None:
     app_retexture.restore(objects)
 
 
-def apply_method(method: str, objects, theme, strength: float):
+def apply_method(method: str, objects, theme, strength: float) -> tuple:
+    """Apply a method to the scene from its original materials: (seconds, the action's timings by stage)."""
     import bpy
 
     from furniture_colorizer import app
@@ -413,13 +414,7 @@ def apply_method(method: str, objects, theme, strength: float):
         options = {"no_theme": app.Options(scheme_gamma=0.0, theme_strength=0.0),
                    "paper": app.Options(theme_strength=0.0)}.get(method, app.Options(theme_strength=strength))
         result = app_recommend.recommend([], theme, options, scene=bpy.context.scene)
-    seconds = time.perf_counter() - clock
-    _last_timings.clear()
-    _last_timings.update(getattr(result, "timings", {}) or {})
-    return seconds
-
-
-_last_timings: dict = {}  # the stages of the last apply_method (the action's Result.timings)
+    return time.perf_counter() - clock, dict(getattr(result, "timings", {}) or {})
 
 
 def summarise(rows: list, themes: list) -> dict:
@@ -464,8 +459,9 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
         apply_method("adapted", objects, theme_rgb[-1], DEFAULT_STRENGTH)
         runs, stages = [], []
         for k in range(WARM_RUNS):
-            runs.append(apply_method("adapted", objects, theme_rgb[(-2 - k) % len(theme_rgb)], DEFAULT_STRENGTH))
-            stages.append({**_last_timings, "start": runs[-1] - sum(_last_timings.values())})  # the MRF built
+            seconds, timings = apply_method("adapted", objects, theme_rgb[(-2 - k) % len(theme_rgb)], DEFAULT_STRENGTH)
+            runs.append(seconds)
+            stages.append({**timings, "start": seconds - sum(timings.values())})  # start: the MRF built
         times[scene] = round(statistics.median(runs), 4)
         time_stages[scene] = {k: round(statistics.median(t.get(k, 0.0) for t in stages), 4)
                               for k in ("start", "sample", "plan", "write")}
