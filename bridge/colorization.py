@@ -133,8 +133,13 @@ class ObjectPlan:
 
 
 def plan_object(obj, category, image_object, *, library, randomize: bool = False, seed: int = 0,
-                space: str = DEFAULT_SPACE, classifiers=None) -> ObjectPlan:
-    """Segment and plan one object; raises ColorizerError and changes nothing in the scene."""
+                space: str = DEFAULT_SPACE, classifiers=None, written=None) -> ObjectPlan:
+    """Segment and plan one object; raises ColorizerError and changes nothing in the scene.
+
+    `written`: the image object as it is to be written, when that is not `image_object` itself: the
+    same image object resolved on this mesh (resolve_parts) and adapted toward a theme, so the same
+    parts with other palettes. The segmentation and the photo match are `image_object`'s.
+    """
     check_colorizable(obj, category, image_object)
     unusable = None
     if classifiers is None:
@@ -152,18 +157,12 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
         resolved = image_object
     else:
         seg, polygon_component = segment.segment_object(obj, category, classifiers=classifiers)
-        vertices, triangles, _ = segment.triangles_of(obj)
-        stats = _role_stats(vertices, triangles, seg)
-        photo_parts = [{"area": p.area, "centroid_y": p.centroid_y, "extent_y": p.extent_y,
-                        "material_category": p.material_category} for p in image_object.parts]
-        match = photo_match.match_photo_parts(photo_parts, stats)
-        role_part = {role: k for k, part_roles in enumerate(match.parts) for role in part_roles}
+        resolved, role_part, match_confidence = _photo_match(obj, seg, image_object)
         # A role hidden from role_stats (components without area) goes with the photo's largest part.
         largest = int(np.argmax([p.area for p in image_object.parts]))
         component_part = np.array([role_part.get(seg.roles[r], largest) for r in seg.component_role], dtype=np.int64)
-        resolved = replace(image_object, parts=tuple(replace(p, roles=tuple(match.parts[k]))
-                                                     for k, p in enumerate(image_object.parts)))
-        match_confidence = float(match.confidence)
+    if written is not None:
+        resolved = _with_palettes_of(resolved, written)
     if resolved.id.startswith(USER_PHOTO):
         plans = photo_plans(resolved, library, randomize=randomize, seed=seed, space=space)
     else:
@@ -176,6 +175,65 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
     plan = ObjectPlan(obj.name, category, resolved, np.asarray(polygon_component, dtype=np.int64), component_part,
                       area, plans, note, fallback, unusable, confidence, match_confidence)
     return _without_empty_parts(plan)
+
+
+def _with_palettes_of(resolved, written):
+    """`resolved` with the palettes of `written`, which must be the same image object with the same parts."""
+    if (written.id != resolved.id or len(written.parts) != len(resolved.parts)
+            or any(a.roles != b.roles for a, b in zip(written.parts, resolved.parts))):
+        raise ColorizerError(f"The adapted image object {written.id} does not have the parts of {resolved.id}: "
+                             "recommend again")
+    return replace(resolved, palette=written.palette,
+                   parts=tuple(replace(p, palette=w.palette) for p, w in zip(resolved.parts, written.parts)))
+
+
+def resolve_parts(obj, category, image_objects, *, classifiers=None) -> list:
+    """The image objects as they colour this mesh: a photo image object's parts (no roles) with the roles
+    the photo match gives them on the mesh, so their materials, and so what of them a theme may recolour,
+    are known (core/theme_adapt.layout); a render image object as it is. Changes nothing in the scene."""
+    image_objects = list(image_objects)
+    photos = [o for o in image_objects if not _has_roles(o)]
+    if not photos:
+        return image_objects
+    for o in photos:
+        check_colorizable(obj, category, o)
+    if classifiers is None:
+        try:
+            classifiers = segment.get_classifiers()
+        except core_segmentation.SegmentationError:
+            classifiers = core_segmentation.ClassifierSet({}, {}, {})  # as plan_object falls back
+    seg, _ = segment.segment_object(obj, category, classifiers=classifiers)
+    return [o if _has_roles(o) else _photo_match(obj, seg, o)[0] for o in image_objects]
+
+
+PHOTO_MATCH_CAPACITY = 4096
+_photo_match_memo: OrderedDict = OrderedDict()
+
+
+def _photo_match(obj, seg, image_object) -> tuple:
+    """(image object with its photo parts' matched roles, role -> part, match confidence) on this segmentation.
+
+    Remembered per segmentation (the shared, unchanging result of segment.segment_object, kept in the entry
+    so its id cannot be another's) and image object: a recommendation resolves every photo state of a node.
+    """
+    key = (id(seg), image_object.id)
+    found = _photo_match_memo.get(key)
+    if found is not None and found[0] is seg and found[1] is image_object:
+        _photo_match_memo.move_to_end(key)
+        return found[2]
+    vertices, triangles, _ = segment.triangles_of(obj)
+    stats = _role_stats(vertices, triangles, seg)
+    photo_parts = [{"area": p.area, "centroid_y": p.centroid_y, "extent_y": p.extent_y,
+                    "material_category": p.material_category} for p in image_object.parts]
+    match = photo_match.match_photo_parts(photo_parts, stats)
+    role_part = {role: k for k, part_roles in enumerate(match.parts) for role in part_roles}
+    resolved = replace(image_object, parts=tuple(replace(p, roles=tuple(match.parts[k]))
+                                                 for k, p in enumerate(image_object.parts)))
+    result = (resolved, role_part, float(match.confidence))
+    _photo_match_memo[key] = (seg, image_object, result)
+    while len(_photo_match_memo) > PHOTO_MATCH_CAPACITY:
+        _photo_match_memo.popitem(last=False)
+    return result
 
 
 PART_PLANS_CAPACITY = 256

@@ -211,6 +211,12 @@ class SceneProblem:
     model: object = None
     areas: tuple = ()     # per node, the object's surface area (room_weights)
     library: object = None  # the texture library whose gamuts bound the natural parts (adapter_of)
+    resolved: tuple = ()  # per node, {image object id: that photo image object resolved on the node's mesh}
+
+    def state_object(self, i: int, ident: str):
+        """Node i's image object `ident` as it colours the node's mesh (resolve_parts: a photo's parts matched)."""
+        found = self.resolved[i].get(ident) if i < len(self.resolved) else None
+        return found if found is not None else self.db.image_objects[ident]
 
     def room_terms(self, configs) -> list:
         """[(E_D, E_C)] of configurations on the palettes the room will be written with (room_adapted's).
@@ -231,7 +237,7 @@ class SceneProblem:
             e_d = sum(float(sp.data[i][int(config[i])]) for i in kept)
             e_c = sum(float(sp.theme[i][int(config[i])]) for i in kept)
             if free:
-                objs = [self.db.image_objects[described[i][1]] for i in free]
+                objs = [self.state_object(i, described[i][1]) for i in free]
                 pals = adapter_of(self.db, self.library).room_palettes(objs, [self.areas[i] for i in free], self.theme,
                                                          self.theme_strength)
                 lab = srgb_to_lab(np.clip(np.stack(pals), 0.0, 1.0))
@@ -329,19 +335,23 @@ def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: 
                                      f"{node.category}")
             core_locks[index[name]] = value
     theme_palettes = None
+    resolved = ()
     if strength > 0:
         adapter = adapter_of(db, library)
-        by_cat = {}
-        theme_palettes = []
+        theme_palettes, resolved, adapted = [], [], {}
         for i, node in enumerate(nodes):
             if i in core_locks:
                 theme_palettes.append(None)  # kept as it is: E_C of what it shows
+                resolved.append({})
                 continue
-            if node.category not in by_cat:
-                objs = db.of_category(node.category)
-                objs = sorted(objs, key=lambda o: o.id)
-                by_cat[node.category] = adapter.palettes(objs, theme_rgb, strength) if objs else None
-            theme_palettes.append(by_cat[node.category])
+            states = sorted(db.of_category(node.category), key=lambda o: o.id)
+            on_mesh = resolved_states((objects or {}).get(node.name), node.category, states)
+            resolved.append({o.id: o for o, stored in zip(on_mesh, states) if o is not stored})
+            # Nodes of one category on one mesh (a room's chairs) share their states' palettes.
+            key = tuple(id(o) for o in on_mesh)
+            if key not in adapted:
+                adapted[key] = adapter.palettes(on_mesh, theme_rgb, strength) if states else None
+            theme_palettes.append(adapted[key])
     try:
         sp = sm.build_problem(model, db, [n.category for n in nodes], theme_rgb, beta=beta,
                               gamma=theme_adapt.theme_gamma(gamma, strength),
@@ -350,7 +360,17 @@ def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: 
         raise ColorizerError(f"Cannot build the scheme problem: {exc}") from None
     areas = room_weights(nodes, objects) if strength > 0 else ()
     return SceneProblem(tuple(nodes), sp, core_locks, tuple(tuple(float(v) for v in c) for c in theme_rgb),
-                        strength, db if strength > 0 else None, model if strength > 0 else None, areas, library)
+                        strength, db if strength > 0 else None, model if strength > 0 else None, areas, library,
+                        tuple(resolved))
+
+
+def resolved_states(obj, category, image_objects) -> list:
+    """The image objects as they colour `obj` (colorization.resolve_parts): its photo image objects' parts
+    take the roles, and so the materials, the photo match gives them on this mesh, so the theme adapts
+    them as it will write them. Without the object, as stored."""
+    if obj is None:
+        return list(image_objects)
+    return colorization.resolve_parts(obj, category, image_objects)
 
 
 def room_weights(nodes, objects=None) -> tuple:
@@ -376,7 +396,8 @@ def room_weights(nodes, objects=None) -> tuple:
 
 def room_adapted(sample, nodes, objects, db, keep=(), library=None) -> dict:
     """{node name: image object as the sample writes it}: the objects not kept adapted together toward
-    the sample's theme (theme_adapt.room_assignment); strength 0 or no theme: as stored."""
+    the sample's theme (theme_adapt.room_assignment), each resolved on its mesh first (resolved_states);
+    strength 0 or no theme: as stored."""
     theme = sample.get("theme")
     strength = check_strength(sample.get("theme_strength", 0.0) if theme is not None else 0.0)
     choice = sample["choice"]
@@ -391,6 +412,7 @@ def room_adapted(sample, nodes, objects, db, keep=(), library=None) -> dict:
             objs.append(found)
     if strength == 0 or theme is None or not objs:
         return {node.name: o for node, o in zip(names, objs)}
+    objs = [resolved_states((objects or {}).get(node.name), node.category, [o])[0] for node, o in zip(names, objs)]
     weights = room_weights(names, objects)
     adapted = adapter_of(db, library).room(objs, weights, check_theme(theme), strength)
     return {node.name: o for node, o in zip(names, adapted)}
@@ -462,8 +484,9 @@ def plan_sample(sample, nodes, objects, db, library, settings=None, *, keep=None
         image_object = db.image_objects.get(ident)
         if image_object is None:
             raise ColorizerError(f"The database has no image object {ident!r} any more: recommend again")
-        image_object = adapted.get(node.name, image_object)
-        out.append((obj, colorization.plan_object(obj, node.category, image_object, library=library, **options)))
+        written = adapted.get(node.name, image_object)
+        out.append((obj, colorization.plan_object(obj, node.category, image_object, library=library,
+                                                  written=None if written is image_object else written, **options)))
     return out
 
 

@@ -508,6 +508,12 @@ def transfer_many(sources: np.ndarray, theme_lab: np.ndarray, strength: float) -
     return targets[:, :, 1:] - sources[:, :, 1:], curve_x, curve_y, offset
 
 
+def _key(image_object) -> tuple:
+    """What tells an image object's adaptations apart: its id and its parts' roles (a photo image object's
+    parts take their roles from the mesh they colour, bridge/colorization.resolve_parts)."""
+    return image_object.id, tuple(p.roles for p in image_object.parts)
+
+
 class Adapter:
     """Adapted palettes of many image objects under one theme, with their layouts remembered.
 
@@ -526,7 +532,7 @@ class Adapter:
         self._room: dict = {}
 
     def layout(self, image_object) -> Layout:
-        key = image_object.id
+        key = _key(image_object)
         found = self._layouts.get(key)
         if found is None or found[0] is not image_object:
             found = (image_object, layout(image_object))
@@ -534,7 +540,7 @@ class Adapter:
         return found[1]
 
     def _batch(self, image_objects) -> tuple:
-        key = tuple(o.id for o in image_objects)
+        key = tuple(_key(o) for o in image_objects)
         found = self._batches.get(key)
         if found is None or any(a is not b for a, b in zip(found[0], image_objects)):
             colors = np.stack([np.asarray(o.palette.colors, dtype=np.float64) for o in image_objects])
@@ -615,7 +621,7 @@ class Adapter:
         out = []
         for o, lay, (p, q) in zip(image_objects, lays, picked):
             # The samples of one recommendation share most objects and their colours: adapted once each.
-            key = (o.id, float(strength), theme_key, np.asarray(p).tobytes(), np.asarray(q).tobytes())
+            key = (_key(o), float(strength), theme_key, np.asarray(p).tobytes(), np.asarray(q).tobytes())
             found = self._room.get(key)
             if found is None or found[0] is not o:
                 if len(self._room) >= 4096:
@@ -669,9 +675,9 @@ def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) 
     layouts = [layout(o) for o in image_objects] if layouts is None else list(layouts)
     keys, sources, weight, category, index = [], [], [], [], {}
     for obj, w, lay in zip(image_objects, weights, layouts):
-        groups = [((obj.id, "r", s), k, lay.sources[s], None) for s, k in enumerate(lay.parts)]
+        groups = [((_key(obj), "r", s), k, lay.sources[s], None) for s, k in enumerate(lay.parts)]
         if gamut_of is not None:
-            groups += [((obj.id, "n", q), k, lay.natural_sources[q], lay.natural_categories[q])
+            groups += [((_key(obj), "n", q), k, lay.natural_sources[q], lay.natural_categories[q])
                        for q, k in enumerate(lay.natural) if gamut_of(lay.natural_categories[q]) is not None]
         for key, k, source, cat in groups:
             if key not in index:
@@ -717,9 +723,9 @@ def room_assignment(image_objects, weights, theme, layouts=None, gamut_of=None) 
             done.append(i)
     out = []
     for obj, lay in zip(image_objects, layouts):
-        picked = (tl[assigned[[index[(obj.id, "r", s)] for s in range(len(lay.parts))]]]
+        picked = (tl[assigned[[index[(_key(obj), "r", s)] for s in range(len(lay.parts))]]]
                   if lay.parts else np.zeros((0, 3)))
-        natural = np.array([tl[assigned[index[(obj.id, "n", q)]]] if (obj.id, "n", q) in index
+        natural = np.array([tl[assigned[index[(_key(obj), "n", q)]]] if (_key(obj), "n", q) in index
                             else lay.natural_sources[q] for q in range(len(lay.natural))]).reshape(-1, 3)
         out.append((picked, natural))
     return out

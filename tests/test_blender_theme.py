@@ -294,3 +294,49 @@ def test_the_recoloured_parts_render_in_their_adapted_colour(bedroom, tmp_path, 
             print(f"\n{obj.name} part {p.index} {p.material_category:9s} target {to_hex(p.target)} "
                   f"{p.match.swatch.id:36s} rendered dE {errors[-1]:.2f}")
     assert max(errors) < TOLERANCE
+
+
+# --- photo image objects ---------------------------------------------------------------------------
+
+LIVING_ROOM = ROOT / "samples" / "scenes" / "living_room" / "scene.json"
+
+
+def test_a_photo_image_object_follows_the_theme_once_its_parts_are_matched_to_the_mesh(empty_scene):
+    """A photo image object's parts have no roles, so no material, until they are matched to the mesh's
+    roles: the room's adaptation and the MRF must see them matched, or a photo sofa stays as stored."""
+    objects = {o.name: o for o in scene_builder.build_room(LIVING_ROOM)}
+    for obj in objects.values():
+        obj.fcol.category = obj["fcol_category"]
+    db = colorization.get_database()
+    lib = library.get_library()
+    nodes, _ = recommend.scene_nodes(list(objects.values()), db)
+    node = next(n for n in nodes if n.category == "sofa")
+    obj = objects[node.name]
+    theme = parse_theme(COOL)
+    tl = srgb_to_lab(theme)
+
+    def recolourable(o):
+        return [k for k, p in enumerate(o.parts) if theme_adapt.is_recolourable(theme_adapt.part_category(p))]
+
+    photos = [o for o in sorted(db.of_category("sofa"), key=lambda o: o.id) if not o.parts[0].roles]
+    resolved = colorization.resolve_parts(obj, "sofa", photos)
+    # Far from the theme as stored, with a part the match makes recolourable.
+    photo, on_mesh = next((p, r) for p, r in zip(photos, resolved) if recolourable(r)
+                          and min(np.linalg.norm(tl - srgb_to_lab(p.parts[k].palette.colors[0]), axis=1).min()
+                                  for k in recolourable(r)) > 20)
+    assert not recolourable(photo)  # as stored, nothing of it is adapted
+    assert all(p.roles for p in on_mesh.parts)
+
+    sample = {"choice": {n.name: (photo.id if n is node else recommend.CURRENT) for n in nodes},
+              "theme": theme.tolist(), "theme_strength": 1.0, "locked": []}
+    ((planned, plan),) = recommend.plan_sample(sample, nodes, objects, db, lib)
+    assert planned is obj and plan.image_object.id == photo.id
+    for k in recolourable(on_mesh):
+        part = next(p for p in plan.plans if p.index == k)
+        assert np.linalg.norm(tl - srgb_to_lab(part.target), axis=1).min() < 8.0, part
+
+    # The MRF ranks the state on the same adaptation: matched on the node's mesh.
+    problem = recommend.build_problem(nodes, theme, db=db, model=recommend.get_model(), objects=objects,
+                                      library=lib, theme_strength=1.0)
+    i = nodes.index(node)
+    assert problem.state_object(i, photo.id).parts == on_mesh.parts
