@@ -29,6 +29,9 @@ distinct theme colours, as Retexture by Theme spreads them, and the final
 samples are ranked on E_D and E_C of those palettes (SceneProblem.room_terms),
 so they are ranked by how the room will look;
 plan_sample hands the adapted image objects to colorization.plan_object.
+A photo image object's parts have no roles, so no material, until they are
+matched to a mesh's roles: every state, ranking and write sees them matched
+on the node's own mesh first (resolved_states, colorization.resolve_parts).
 Strength 0 is the paper's pure retrieval. Walls and floors are no nodes; plan_surfaces gives their slots a
 theme colour by lightness, as Retexture by Theme does, mixed by the strength.
 """
