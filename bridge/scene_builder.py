@@ -205,10 +205,64 @@ def _import_as_one(run_importer, filepath: Path, name: str) -> bpy.types.Object:
 
     obj.name = name
     obj.data.name = name
+    remove_coincident_faces(obj.data)
     if not obj.data.has_custom_normals:
         obj.data.shade_smooth()
         obj.data.set_sharp_from_angle(angle=SMOOTH_ANGLE)
     return obj
+
+
+# Corners nearer than this (metres) are one point when faces are compared.
+COINCIDENT_TOLERANCE = 1e-5
+
+
+def coincident_faces(mesh: bpy.types.Mesh) -> np.ndarray:
+    """Indices of the faces that repeat an earlier face of the mesh: the same corners, in either winding.
+
+    Sweet Home 3D and other makers give a thin panel both its sides as two faces on the same corners.
+    Cycles cannot tell such a pair apart: its rays hit one or the other, and the panel renders in black
+    and white shards (a wardrobe's sliding doors). One face of the pair shows both sides alike.
+    """
+    n = len(mesh.polygons)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    co = np.empty(len(mesh.vertices) * 3)
+    mesh.vertices.foreach_get("co", co)
+    cells = np.round(co.reshape(-1, 3) / COINCIDENT_TOLERANCE).astype(np.int64)
+    loop_vertices = np.empty(len(mesh.loops), dtype=np.int64)
+    mesh.loops.foreach_get("vertex_index", loop_vertices)
+    starts = np.empty(n, dtype=np.int64)
+    mesh.polygons.foreach_get("loop_start", starts)
+    totals = np.empty(n, dtype=np.int64)
+    mesh.polygons.foreach_get("loop_total", totals)
+    seen, repeats = set(), []
+    for f in range(n):
+        corners = cells[loop_vertices[starts[f]:starts[f] + totals[f]]]
+        key = tuple(sorted(map(tuple, corners.tolist())))
+        if key in seen:
+            repeats.append(f)
+        else:
+            seen.add(key)
+    return np.asarray(repeats, dtype=np.int64)
+
+
+def remove_coincident_faces(mesh: bpy.types.Mesh) -> int:
+    """Delete coincident_faces (and the corners only they used); returns how many faces went."""
+    import bmesh
+
+    repeats = coincident_faces(mesh)
+    if len(repeats) == 0:
+        return 0
+    bm = bmesh.new()
+    try:
+        bm.from_mesh(mesh)
+        bm.faces.ensure_lookup_table()
+        bmesh.ops.delete(bm, geom=[bm.faces[int(f)] for f in repeats], context="FACES")
+        bm.to_mesh(mesh)
+    finally:
+        bm.free()
+    mesh.update()
+    return int(len(repeats))
 
 
 def add_box_uvs(mesh: bpy.types.Mesh) -> None:

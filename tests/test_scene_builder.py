@@ -117,3 +117,39 @@ def test_missing_or_invalid_description_is_a_clear_error(tmp_path):
         scene_builder.build_room(wrong)
     # Nothing was added on the way to the error.
     assert len(bpy.context.scene.objects) == 0
+
+
+WARDROBE = ROOT / "samples" / "scenes" / "models" / "wardrobeWithSlidingDoors" / "wardrobeWithSlidingDoors.obj"
+
+
+def test_a_face_given_twice_is_imported_once():
+    """The wardrobe's sliding doors are given twice, front and back on the same corners, and render in
+    black shards in Cycles; the builder keeps one face of each pair, with its material and UVs."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.obj_import(filepath=str(WARDROBE), forward_axis="NEGATIVE_Z", up_axis="Y", global_scale=0.01)
+    pieces = [o for o in bpy.data.objects if o.type == "MESH"]
+    faces = sum(len(o.data.polygons) for o in pieces)
+    repeated = []
+    for o in pieces:
+        repeated += [o.data.materials[o.data.polygons[int(f)].material_index].name
+                     for f in scene_builder.coincident_faces(o.data)]
+    assert sorted(repeated) == ["Door_Reflect_Left"] * 4 + ["Door_Reflect_Right"] * 4  # two doors, four panels
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    obj = scene_builder.import_obj_as_one(WARDROBE, "Wardrobe")
+    assert len(scene_builder.coincident_faces(obj.data)) == 0
+    assert len(obj.data.polygons) == faces - 8
+    names = [obj.data.materials[p.material_index].name for p in obj.data.polygons]
+    assert sum(n.startswith("Door_Reflect") for n in names) == 8  # one face of each pair left
+    assert obj.data.uv_layers, "the UVs are kept"
+
+
+def test_coincident_faces_finds_either_winding_and_leaves_distinct_faces():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    mesh = bpy.data.meshes.new("panel")
+    verts = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (0, 0, 0.001), (1, 0, 0.001), (1, 1, 0.001), (0, 1, 0.001)]
+    # A quad, its back (reversed winding), the same quad again, and a parallel quad 1 mm away.
+    mesh.from_pydata(verts, [], [(0, 1, 2, 3), (3, 2, 1, 0), (1, 2, 3, 0), (4, 5, 6, 7)])
+    assert scene_builder.coincident_faces(mesh).tolist() == [1, 2]
+    assert scene_builder.remove_coincident_faces(mesh) == 2
+    assert len(mesh.polygons) == 2 and len(mesh.vertices) == 8
