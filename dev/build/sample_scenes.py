@@ -500,9 +500,20 @@ def count_scene(scene_json: Path) -> dict:
     for obj in objects:
         labels = mesh.polygon_components(obj)
         per_object.append({"name": obj.name, "category": obj[scene_builder.CATEGORY_KEY],
-                           "components": int(labels.max()) + 1 if len(labels) else 0})
+                           "components": int(labels.max()) + 1 if len(labels) else 0,
+                           "faces": len(obj.data.polygons)})
     return {"objects": len(objects), "furniture": len(objects) - SURFACES,
             "components": sum(o["components"] for o in per_object), "per_object": per_object}
+
+
+def file_faces(obj_path: Path) -> int:
+    """Faces of an OBJ as Blender's importer reads it, before build_room keeps one face of each pair
+    given twice (scene_builder.remove_coincident_faces)."""
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.wm.obj_import(filepath=str(obj_path), forward_axis="NEGATIVE_Z", up_axis="Y", global_scale=0.01)
+    return sum(len(o.data.polygons) for o in bpy.data.objects if o.type == "MESH")
 
 
 def render_scene(scene_json: Path, out_png: Path) -> None:
@@ -552,23 +563,30 @@ def readme(counts: dict, descriptions: dict, models: dict, total_bytes: int) -> 
         paper = ", ".join(f"{o} / {c}" for o, c in PAPER[scene_type])
         lines.append(f"| `{scene_type}` | {count['objects']} ({count['furniture']} + 4) | {count['components']} | "
                      f"{paper} | {room['width']:g} x {room['depth']:g} x {room['height']:g} | {furniture} |")
-    components = {}
+    components, faces = {}, {}
     for scene_type in SCENE_TYPES:
         built = counts[scene_type]["per_object"][SURFACES:]
         for item, obj in zip(descriptions[scene_type]["objects"], built):
             components[Path(item["model"]).parent.name] = obj["components"]
+            faces[Path(item["model"]).parent.name] = obj["faces"]
     lines += [
         "",
         f"{len(models)} models, {total_bytes / 1e6:.1f} MB in all (`models/`):",
         "",
-        "| Model (folder) | Catalog name | Components | Used in |",
-        "|---|---|---|---|",
+        "Faces are the built object's; \"given twice\" are the faces of the file that repeat another on the",
+        "same corners (both sides of a thin panel), which `build_room` imports once: Cycles renders such a",
+        "pair in black shards (`bridge/scene_builder.remove_coincident_faces`).",
+        "",
+        "| Model (folder) | Catalog name | Components | Faces | Given twice | Used in |",
+        "|---|---|---|---|---|---|",
     ]
     for folder in sorted(models, key=str.lower):
         model = models[folder]
         used_in = [t for t in SCENE_TYPES
                    if any(Path(i["model"]).parent.name == folder for i in descriptions[t]["objects"])]
-        lines.append(f"| `{folder}` | {model['catalog_name']} | {components[folder]} | {', '.join(used_in)} |")
+        twice = file_faces(model["_dir"] / model["obj"]) - faces[folder]
+        lines.append(f"| `{folder}` | {model['catalog_name']} | {components[folder]} | {faces[folder]} | {twice} | "
+                     f"{', '.join(used_in)} |")
     lines += [
         "",
         "Categories with no CC0 model in the library: `curtain` (none at all), `coffee_table`",
