@@ -203,15 +203,18 @@ def resolve_parts(obj, category, image_objects, *, classifiers=None) -> list:
         except core_segmentation.SegmentationError:
             classifiers = core_segmentation.ClassifierSet({}, {}, {})  # as plan_object falls back
     seg, _ = segment.segment_object(obj, category, classifiers=classifiers)
-    return [o if _has_roles(o) else _photo_match(obj, seg, o)[0] for o in image_objects]
+    vertices, triangles, _ = segment.triangles_of(obj)
+    stats = _role_stats(vertices, triangles, seg)  # once for all the photos
+    return [o if _has_roles(o) else _photo_match(obj, seg, o, stats)[0] for o in image_objects]
 
 
 PHOTO_MATCH_CAPACITY = 4096
 _photo_match_memo: OrderedDict = OrderedDict()
 
 
-def _photo_match(obj, seg, image_object) -> tuple:
-    """(image object with its photo parts' matched roles, role -> part, match confidence) on this segmentation.
+def _photo_match(obj, seg, image_object, stats=None) -> tuple:
+    """(image object with its photo parts' matched roles, role -> part, match confidence) on this segmentation
+    (stats: its _role_stats, when the caller has them).
 
     Remembered per segmentation (the shared, unchanging result of segment.segment_object, kept in the entry
     so its id cannot be another's) and image object: a recommendation resolves every photo state of a node.
@@ -221,8 +224,9 @@ def _photo_match(obj, seg, image_object) -> tuple:
     if found is not None and found[0] is seg and found[1] is image_object:
         _photo_match_memo.move_to_end(key)
         return found[2]
-    vertices, triangles, _ = segment.triangles_of(obj)
-    stats = _role_stats(vertices, triangles, seg)
+    if stats is None:
+        vertices, triangles, _ = segment.triangles_of(obj)
+        stats = _role_stats(vertices, triangles, seg)
     photo_parts = [{"area": p.area, "centroid_y": p.centroid_y, "extent_y": p.extent_y,
                     "material_category": p.material_category} for p in image_object.parts]
     match = photo_match.match_photo_parts(photo_parts, stats)

@@ -346,6 +346,37 @@ def assignment_terms(photo_parts: list[dict], stats: list[RoleStats], material_o
     if n_parts ** n_roles > MAX_ASSIGNMENTS:
         raise PhotoMatchError(f"{n_parts} photo parts and {n_roles} roles are too many to compare")
 
+    role_area, labels, used, groups = _role_groups(n_parts, stats)
+    terms = np.zeros((len(labels), len(TERMS)))
+    for k, (part_area, centre, low, high) in enumerate(groups):
+        has = used[:, k]
+        terms[:, 0] += np.abs(areas[k] - part_area)
+        terms[:, 1] += np.where(has, np.abs(centres[k] - centre), 0.0)
+        terms[:, 2] += np.where(has, (np.abs(lows[k] - low) + np.abs(highs[k] - high)) / 2, 0.0)
+        terms[:, 3] += ~has
+    if material_of_role:
+        role_material = [material_of_role.get(s.role) for s in stats]
+        clash = np.array([[rm is not None and pm is not None and rm != pm for pm in materials]
+                          for rm in role_material])  # (R, P)
+        terms[:, 4] = clash[np.arange(n_roles)[None, :], labels].sum(axis=1)
+    return order, tuple(s.role for s in stats), labels, terms, role_area
+
+
+_ROLE_GROUPS: dict = {}
+ROLE_GROUPS_CAPACITY = 16  # a labelling table holds up to MAX_ASSIGNMENTS rows
+
+
+def _role_groups(n_parts: int, stats: list) -> tuple:
+    """What assignment_terms needs of the model alone: the roles' area shares, every allowed labelling
+    (N, R) of the roles with n_parts parts, which parts each uses (N, P), and per part the area share,
+    centroid height and height range its roles give it under each labelling. Only the photo's parts differ
+    between the photo image objects matched to one mesh, so this is remembered per (n_parts, stats)."""
+    key = (n_parts, tuple((s.role, float(s.area), float(s.centroid_y), float(s.y_range[0]), float(s.y_range[1]))
+                          for s in stats))
+    found = _ROLE_GROUPS.get(key)
+    if found is not None:
+        return found
+    n_roles = len(stats)
     role_area = np.array([s.area for s in stats], dtype=np.float64)
     role_centre = np.array([s.centroid_y for s in stats], dtype=np.float64)
     role_low = np.array([s.y_range[0] for s in stats], dtype=np.float64)
@@ -360,26 +391,19 @@ def assignment_terms(photo_parts: list[dict], stats: list[RoleStats], material_o
     used = np.stack([(labels == k).any(axis=1) for k in range(n_parts)], axis=1)
     if n_parts <= n_roles:
         labels, used = labels[used.all(axis=1)], used[used.all(axis=1)]
-
-    terms = np.zeros((len(labels), len(TERMS)))
+    groups = []
     for k in range(n_parts):
         member = labels == k
-        part_area = member @ role_area
         w = member @ weight
-        centre = (member @ (weight * role_centre)) / np.maximum(w, 1e-12)
-        low = np.where(member, role_low, np.inf).min(axis=1)
-        high = np.where(member, role_high, -np.inf).max(axis=1)
-        has = used[:, k]
-        terms[:, 0] += np.abs(areas[k] - part_area)
-        terms[:, 1] += np.where(has, np.abs(centres[k] - centre), 0.0)
-        terms[:, 2] += np.where(has, (np.abs(lows[k] - low) + np.abs(highs[k] - high)) / 2, 0.0)
-        terms[:, 3] += ~has
-    if material_of_role:
-        role_material = [material_of_role.get(s.role) for s in stats]
-        clash = np.array([[rm is not None and pm is not None and rm != pm for pm in materials]
-                          for rm in role_material])  # (R, P)
-        terms[:, 4] = clash[np.arange(n_roles)[None, :], labels].sum(axis=1)
-    return order, tuple(s.role for s in stats), labels, terms, role_area
+        groups.append((member @ role_area, (member @ (weight * role_centre)) / np.maximum(w, 1e-12),
+                       np.where(member, role_low, np.inf).min(axis=1), np.where(member, role_high, -np.inf).max(axis=1)))
+    found = (role_area, labels, used, tuple(groups))
+    for array in (role_area, labels, used, *(a for g in groups for a in g)):
+        array.setflags(write=False)
+    if len(_ROLE_GROUPS) >= ROLE_GROUPS_CAPACITY:
+        _ROLE_GROUPS.pop(next(iter(_ROLE_GROUPS)))
+    _ROLE_GROUPS[key] = found
+    return found
 
 
 def confidence_of(costs: np.ndarray, labels: np.ndarray, role_area: np.ndarray, best: int,

@@ -274,3 +274,21 @@ def test_aligned_weights_differ_from_the_default_views_only_in_layout():
     assert {k: v for k, v in pm.ALIGNED_WEIGHTS.items() if k not in ("centroid", "range")} == \
         {k: v for k, v in pm.WEIGHTS.items() if k not in ("centroid", "range")}
     assert pm.W_OVERLAP > 0 and pm.OVERLAP_NORM in pm.OVERLAP_NORMS
+
+
+def test_the_model_side_is_remembered_and_each_photo_matches_as_on_its_own():
+    """A recommendation matches hundreds of photo image objects to one mesh: the labellings of its roles
+    are computed once per (parts, stats), and every photo's match is what a first match gives it."""
+    photos = [CHAIR_PHOTO, [part(0.7, 0.5, 0.0, 1.0), part(0.3, 0.2, 0.0, 0.42)],
+              [part(0.2, 0.8, 0.6, 1.0), part(0.5, 0.45, 0.4, 0.5), part(0.3, 0.2, 0.0, 0.42)]]
+    first = []
+    for photo in photos:
+        pm._ROLE_GROUPS.clear()
+        first.append(pm.match_photo_parts(photo, CHAIR_STATS))
+    pm._ROLE_GROUPS.clear()
+    again = [pm.match_photo_parts(photo, CHAIR_STATS) for photo in photos]
+    assert again == first
+    assert len(pm._ROLE_GROUPS) == 2  # two and three parts
+    labels = pm.assignment_terms(CHAIR_PHOTO, CHAIR_STATS)[2]
+    assert labels is pm.assignment_terms(photos[1], CHAIR_STATS)[2]
+    assert not labels.flags.writeable
