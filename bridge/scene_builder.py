@@ -29,6 +29,8 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
+from .mesh import positions_and_corners
+
 FURNITURE_CATEGORIES = (
     "chair", "armchair", "sofa", "dining_table", "side_table", "coffee_table", "desk", "bed",
     "nightstand", "cabinet", "wardrobe", "bookcase", "tv_stand", "lamp", "curtain", "rug",
@@ -226,11 +228,8 @@ def coincident_faces(mesh: bpy.types.Mesh) -> np.ndarray:
     n = len(mesh.polygons)
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    co = np.empty(len(mesh.vertices) * 3)
-    mesh.vertices.foreach_get("co", co)
-    cells = np.round(co.reshape(-1, 3) / COINCIDENT_TOLERANCE).astype(np.int64)
-    loop_vertices = np.empty(len(mesh.loops), dtype=np.int64)
-    mesh.loops.foreach_get("vertex_index", loop_vertices)
+    positions, loop_vertices = positions_and_corners(mesh)
+    cells = np.round(positions.reshape(-1, 3).astype(np.float64) / COINCIDENT_TOLERANCE).astype(np.int64)
     starts = np.empty(n, dtype=np.int64)
     mesh.polygons.foreach_get("loop_start", starts)
     totals = np.empty(n, dtype=np.int64)
