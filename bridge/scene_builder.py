@@ -143,6 +143,11 @@ def add_furniture(item: dict, base_dir: Path) -> bpy.types.Object:
 
 def import_obj_as_one(filepath: Path, name: str) -> bpy.types.Object:
     """Import an OBJ (Y-up, centimetres) and join its pieces into one mesh object."""
+    return _import_as_one(lambda: import_obj_pieces(filepath), filepath, name)
+
+
+def import_obj_pieces(filepath: Path) -> None:
+    """Blender's OBJ importer with the Sweet Home 3D conventions: its pieces as the file gives them."""
     options = dict(
         filepath=str(filepath),
         forward_axis="NEGATIVE_Z", up_axis="Y",  # Sweet Home 3D's front (+Z) ends up facing -Y
@@ -152,7 +157,7 @@ def import_obj_as_one(filepath: Path, name: str) -> bpy.types.Object:
         # Two models may both call a material "Material"; sharing it would
         # retexture both at once. (The option is newer than Blender 4.2.)
         options["mtl_name_collision_mode"] = "MAKE_UNIQUE"
-    return _import_as_one(lambda: bpy.ops.wm.obj_import(**options), filepath, name)
+    bpy.ops.wm.obj_import(**options)
 
 
 # The model formats other than OBJ that one model file may come in, and their importers

@@ -126,7 +126,7 @@ def test_a_face_given_twice_is_imported_once():
     """The wardrobe's sliding doors are given twice, front and back on the same corners, and render in
     black shards in Cycles; the builder keeps one face of each pair, with its material and UVs."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    bpy.ops.wm.obj_import(filepath=str(WARDROBE), forward_axis="NEGATIVE_Z", up_axis="Y", global_scale=0.01)
+    scene_builder.import_obj_pieces(WARDROBE)
     pieces = [o for o in bpy.data.objects if o.type == "MESH"]
     faces = sum(len(o.data.polygons) for o in pieces)
     repeated = []

@@ -510,9 +510,10 @@ def file_faces(obj_path: Path) -> int:
     """Faces of an OBJ as Blender's importer reads it, before build_room keeps one face of each pair
     given twice (scene_builder.remove_coincident_faces)."""
     import bpy
+    from furniture_colorizer.bridge import scene_builder
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    bpy.ops.wm.obj_import(filepath=str(obj_path), forward_axis="NEGATIVE_Z", up_axis="Y", global_scale=0.01)
+    scene_builder.import_obj_pieces(obj_path)
     return sum(len(o.data.polygons) for o in bpy.data.objects if o.type == "MESH")
 
 
@@ -525,7 +526,7 @@ def render_scene(scene_json: Path, out_png: Path) -> None:
     render.render_still(out_png, resolution=(320, 240), samples=8)
 
 
-def readme(counts: dict, descriptions: dict, models: dict, total_bytes: int) -> str:
+def readme(counts: dict, descriptions: dict, models: dict, total_bytes: int, file_face_counts: dict) -> str:
     lines = [
         "# Sample scenes",
         "",
@@ -584,7 +585,7 @@ def readme(counts: dict, descriptions: dict, models: dict, total_bytes: int) -> 
         model = models[folder]
         used_in = [t for t in SCENE_TYPES
                    if any(Path(i["model"]).parent.name == folder for i in descriptions[t]["objects"])]
-        twice = file_faces(model["_dir"] / model["obj"]) - faces[folder]
+        twice = file_face_counts[folder] - faces[folder]
         lines.append(f"| `{folder}` | {model['catalog_name']} | {components[folder]} | {faces[folder]} | {twice} | "
                      f"{', '.join(used_in)} |")
     lines += [
@@ -685,7 +686,9 @@ def main(argv=None) -> int:
                 and COMPONENT_RANGE[0] <= c["components"] <= COMPONENT_RANGE[1]):
             bad.append(scene_type)
     print(f"models: {len(used)}, {total / 1e6:.2f} MB; samples/scenes: {folder_bytes(OUT) / 1e6:.2f} MB")
-    write_if_changed(OUT / "README.md", readme(counts, descriptions, {f: models[f] for f in used}, total))
+    file_face_counts = {f: file_faces(models[f]["_dir"] / models[f]["obj"]) for f in used}
+    write_if_changed(OUT / "README.md", readme(counts, descriptions, {f: models[f] for f in used}, total,
+                                               file_face_counts))
     if bad:
         print(f"outside the paper's ranges: {', '.join(bad)}", file=sys.stderr)
         return 1
