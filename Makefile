@@ -98,26 +98,24 @@ zip: setup
 	$(PY) $(BLENDER_EXT) build --source-dir . --output-dir dist
 
 # One extension zip per platform in dist/, with the wheels Blender lacks for Python 3.11 (Blender
-# 4.2-5.0) and 3.13 (Blender 5.1+), cached in .cache/wheels.
+# 4.5-5.0) and 3.13 (Blender 5.1+), cached in .cache/wheels.
 package: setup
 	$(DEV).release
 
 clean:
 	rm -rf out dist .pytest_cache
 
-# The other Blender versions the manifest claims (4.2 to 5.0; `make test` is
-# 5.0): the whole suite in the latest bpy 4.2 LTS and 4.5 LTS on PyPI, each in
-# its own idempotent venv with requirements.txt's other pins and the numpy
+# The other Blender versions the manifest claims (4.5 LTS and 5.2 LTS; `make test` is
+# 5.0): the whole suite in the latest bpy 4.5 LTS on PyPI in its own idempotent venv,
+# and in bpy 5.2 LTS in a Debian 13 root (test-bpy52, below), each with requirements.txt's other pins and the numpy
 # that Blender version ships; then the bpy-free core tests under numpy 2, which
 # newer Blender ships, in a venv with only what the extension brings (scipy,
 # scikit-learn, xatlas) and pytest: no bpy, so they also prove core needs none.
-BPY_42 := 4.2.23
-NUMPY_42 := 1.26.4
-BPY_45 := 4.5.17
+BPY_45 := 4.5.18
 NUMPY_45 := 1.26.4
 NUMPY_2 := 2.4.6
 # pytest, ended with os._exit once Python's own exit handlers have run: the bpy
-# module of Blender 4.2 segfaults (and 4.5's can hang) in its C++ exit handlers,
+# module of Blender 4.5 can hang (and 4.2's segfaulted) in its C++ exit handlers,
 # which run after Python has shut down, once an add-on's classes were registered.
 LTS_PYTEST := -c 'import atexit, os, sys, pytest; code = pytest.main(["-q", "-p", "no:cacheprovider", *sys.argv[1:]]); \
 	atexit._run_exitfuncs(); sys.stdout.flush(); sys.stderr.flush(); os._exit(int(code))'
@@ -127,7 +125,7 @@ LTS_PYTEST := -c 'import atexit, os, sys, pytest; code = pytest.main(["-q", "-p"
 CORE_TESTS = $(shell grep -rl -E 'furniture_colorizer(\.core| as core)' --include='test_*.py' tests | sort | \
 	xargs grep -L -E 'import bpy|importorskip..bpy|bmesh|mark\.blender|PIL|furniture_colorizer\.(bridge|app|operators|panels|cli)\b|dev\.(build|eval|train|release|bench|demo)\b')
 
-.PHONY: test-lts test-bpy42 test-bpy45 test-np2
+.PHONY: test-lts test-bpy45 test-bpy52 test-np2
 
 .venv-bpy%/.installed: requirements.txt
 	test -x $(@D)/bin/python || $(PYTHON311) -m venv $(@D)
@@ -143,19 +141,24 @@ CORE_TESTS = $(shell grep -rl -E 'furniture_colorizer(\.core| as core)' --includ
 	$(@D)/bin/python -m pip install --quiet numpy==$(NUMPY_2) -r $(@D)/requirements.txt
 	touch $@
 
-test-bpy42: .venv-bpy42/.installed
-	.venv-bpy42/bin/python $(LTS_PYTEST)
-
 test-bpy45: .venv-bpy45/.installed
 	.venv-bpy45/bin/python $(LTS_PYTEST)
+
+# Blender 5.2 LTS runs Python 3.13, which this machine lacks: a Debian 13 root under .cache
+# (debootstrap, Debian's python3.13) with bpy 5.2 and the numpy it accepts in a venv inside it;
+# the suite runs there on this checkout (dev/debian13.sh binds the repository's parent at /src).
+BPY_52 := 5.2.3
+NUMPY_52 := 2.4.6
+test-bpy52:
+	dev/debian13.sh .cache/debian13 /opt/bpy52 $(BPY_52) $(NUMPY_52) -- python $(LTS_PYTEST)
 
 test-np2: .venv-np2/.installed
 	.venv-np2/bin/python $(LTS_PYTEST) -m 'not blender' $(CORE_TESTS)
 
-# Runs all three and fails if any failed.
+# Runs all three and fails if any failed (4.2 LTS, out of support, is no longer claimed or run).
 test-lts:
 	status=0; \
-	for target in test-bpy42 test-bpy45 test-np2; do $(MAKE) --no-print-directory $$target || status=1; done; \
+	for target in test-bpy45 test-bpy52 test-np2; do $(MAKE) --no-print-directory $$target || status=1; done; \
 	exit $$status
 
 # Per-face labelling of single-piece meshes (core/face_labels.py) on the labelled PSB chairs and

@@ -29,11 +29,31 @@ HANDLERS = {f"fcol_{name}": _command(name) for name in ("colorize", "recommend",
 _handles = []
 
 
+def _as_process(handler):
+    """What `blender -b -c ID` calls: the command owns the process, so stdout carries its result alone."""
+    def command(argv) -> int:
+        from .output import keep_stdout_for_results
+
+        keep_stdout_for_results()
+        return handler(argv)
+
+    return command
+
+
 def register():
     import bpy
 
+    # The bpy module has no command line for `-c` to come from, and each register_cli_command
+    # leaves one block that Blender reports as unfreed memory when the process exits.
+    if bpy.app.binary_path:
+        register_commands()
+
+
+def register_commands():
+    import bpy
+
     for command_id, handler in HANDLERS.items():
-        _handles.append(bpy.utils.register_cli_command(command_id, handler))
+        _handles.append(bpy.utils.register_cli_command(command_id, _as_process(handler)))
 
 
 def unregister():

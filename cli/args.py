@@ -22,6 +22,14 @@ def script_args(argv) -> list:
     return argv[argv.index("--") + 1:] if "--" in argv else argv[1:]
 
 
+class Refused(SystemExit):
+    """A bad command line: exit status 2, with the message for a JSON error."""
+
+    def __init__(self, message: str):
+        super().__init__(REFUSED)
+        self.message = message
+
+
 class Parser(argparse.ArgumentParser):
     """argparse whose errors are one 'error:' line (no usage block: --help has it) and exit 2."""
 
@@ -30,8 +38,9 @@ class Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
 
     def error(self, message):
-        print(f"error: {message} (see {self.prog} --help)", file=sys.stderr)
-        raise SystemExit(REFUSED)
+        message = f"{message} (see {self.prog} --help)"
+        print(f"error: {message}", file=sys.stderr)
+        raise Refused(message)
 
 
 def furniture_category(value: str) -> str:

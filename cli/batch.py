@@ -38,7 +38,7 @@ from pathlib import Path
 from . import args as cli_args
 from . import jobs as batch_jobs
 from .jobs import JobError, MODES
-from .output import error, print_json, stdout_to_stderr
+from .output import error, print_json, refuse, refused_arguments, results_to_stdout, stdout_to_stderr
 from .process import end_with_parent, peak_rss_mb
 from .recommend import add_theme_strength
 from .results import ResultsFile
@@ -302,9 +302,10 @@ def summary(args, jobs, ok_before, seconds) -> dict:
 def main(argv) -> int:
     """The command: argv is what follows `fcol_batch` on the command line."""
     try:
-        args = parser().parse_args(argv)
+        with results_to_stdout():  # --help
+            args = parser().parse_args(argv)
     except SystemExit as exc:
-        return exc.code if isinstance(exc.code, int) else cli_args.REFUSED
+        return refused_arguments(exc, argv)
     args.out = args.out.resolve()
     try:
         check_out(args.out)
@@ -316,14 +317,12 @@ def main(argv) -> int:
                                              label=f" w{w}") else cli_args.FAILED
         jobs = collect_jobs(args)
     except JobError as exc:
-        error(exc)
-        return cli_args.REFUSED
+        return refuse(exc, args.json)
     if not jobs:
-        error("no scenes found in the inputs")
-        return cli_args.REFUSED
+        return refuse("no scenes found in the inputs", args.json)
     begin = time.perf_counter()
     ok_before = ResultsFile(args.out).ok_keys()
     ok = run_parallel(args, jobs) if args.jobs > 1 else run_worker(args, jobs)
     if args.json:
-        print_json(summary(args, jobs, ok_before, time.perf_counter() - begin))
+        print_json({"ok": ok, **summary(args, jobs, ok_before, time.perf_counter() - begin)})
     return cli_args.OK if ok else cli_args.FAILED

@@ -1,10 +1,14 @@
 """What a command prints: clean JSON (or a few lines) on stdout, everything else on stderr.
 
-Blender writes lines of its own to the C-level stdout while it works ('Loaded
-image from ...' in 4.2, 'Saved: ...' per render, 'Info: ...' on saving), which
-would break a JSON reader of the command's output. While the work runs, file
-descriptor 1 points at stderr, so those lines still show there, and the JSON
-is printed last, once fd 1 is stdout again.
+Blender writes lines of its own to the C-level stdout: its log (CLOG, from
+5.x: 'color_management | Using OCIO=...' as bpy loads), 'Loaded image from
+...', 'Saved: ...' per render, 'Info: Saved copy as ...', the leak report at
+exit. Any of them would break a JSON reader of the command's output. A
+command run as a process (cli/run.py, `blender -b -c`) sends file descriptor 1
+to stderr for its whole life, before bpy loads, and writes its result to a
+copy of the real stdout it keeps (`keep_stdout_for_results`). A command called
+inside a process that goes on (the tests, a script) sends fd 1 to stderr only
+while its work runs, and prints the result once fd 1 is stdout again.
 """
 
 from __future__ import annotations
@@ -12,7 +16,10 @@ from __future__ import annotations
 import json
 import os
 import sys
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext, redirect_stdout
+
+# The process's real stdout, once keep_stdout_for_results has sent fd 1 to stderr; else None.
+_results = None
 
 
 def _flush_c_stdio() -> None:
@@ -42,6 +49,22 @@ def stdout_to_stderr():
         os.close(saved)
 
 
+def keep_stdout_for_results() -> None:
+    """From now until the process ends, fd 1 is stderr; results go to a copy of the real stdout."""
+    global _results
+    if _results is not None:
+        return
+    sys.stdout.flush()
+    _flush_c_stdio()
+    _results = os.fdopen(os.dup(1), "w", encoding="utf-8")
+    os.dup2(2, 1)
+
+
+def results_to_stdout():
+    """Inside the `with`, print() writes the command's own output to the real stdout."""
+    return redirect_stdout(_results) if _results is not None else nullcontext()
+
+
 def _plain(value):
     """numpy scalars and arrays, paths and sets as JSON values."""
     if hasattr(value, "tolist"):
@@ -56,12 +79,39 @@ def to_json(data) -> str:
 
 
 def print_json(data) -> None:
-    sys.stdout.write(to_json(data) + "\n")
-    sys.stdout.flush()
+    stream = _results if _results is not None else sys.stdout
+    stream.write(to_json(data) + "\n")
+    stream.flush()
 
 
 def error(message) -> None:
     print(f"error: {message}", file=sys.stderr, flush=True)
+
+
+def refuse(message, as_json: bool) -> int:
+    """A refused request: one error line on stderr, and with --json the same as one JSON object on stdout."""
+    error(message)
+    if as_json:
+        print_json({"ok": False, "error": str(message)})
+    from .args import REFUSED
+
+    return REFUSED
+
+
+def refused_arguments(exc: SystemExit, argv) -> int:
+    """The exit status of a command line the parser refused (its error line is printed) or answered (--help);
+    a refusal with --json is also one JSON object."""
+    from .args import REFUSED
+
+    code = exc.code if isinstance(exc.code, int) else REFUSED
+    if code and wants_json(argv):
+        print_json({"ok": False, "error": getattr(exc, "message", "bad arguments")})
+    return code
+
+
+def wants_json(argv) -> bool:
+    """Whether the command line asks for JSON, read before (or without) parsing it."""
+    return "--json" in list(argv)
 
 
 def run_command(parse, run, print_text, argv, *, quiet_blender: bool = True) -> int:
@@ -70,24 +120,29 @@ def run_command(parse, run, print_text, argv, *, quiet_blender: bool = True) -> 
     A ColorizerError is a request that cannot be served: one error line, exit 2.
     """
     from ..core.errors import ColorizerError
-    from .args import OK, REFUSED
+    from .args import FAILED, OK
 
     try:
-        args = parse(argv)
+        with results_to_stdout():  # --help
+            args = parse(argv)
     except SystemExit as exc:
-        return exc.code if isinstance(exc.code, int) else REFUSED
+        return refused_arguments(exc, argv)
     try:
-        if quiet_blender:
-            with stdout_to_stderr():
-                out = run(args)
-        else:
+        with stdout_to_stderr() if quiet_blender else nullcontext():
             out = run(args)
     except ColorizerError as exc:
-        error(exc)
-        return REFUSED
+        return refuse(exc, args.json)
+    except Exception as exc:  # a fault of ours: the traceback for a report, and still one JSON object
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
+        if args.json:
+            print_json({"ok": False, "error": f"internal error: {type(exc).__name__}: {exc}"})
+        return FAILED
     if args.json:
-        print_json(out)
+        print_json({"ok": True, **out} if isinstance(out, dict) else out)
     else:
-        print_text(out)
+        with results_to_stdout():
+            print_text(out)
     return OK
 

@@ -35,6 +35,22 @@ def load_package():
     return module
 
 
+def add_extension_wheels() -> None:
+    """The wheels an installed copy brought (scipy, scikit-learn, ...), found where Blender puts them:
+    <extensions>/.local/lib/pythonX.Y/site-packages, ahead of the Python's own site-packages."""
+    extensions = ROOT.parents[1]
+    version = f"python{sys.version_info.major}.{sys.version_info.minor}"
+    site = extensions / ".local" / "lib" / version / "site-packages"
+    if site.is_dir() and str(site) not in sys.path:
+        sys.path.insert(0, str(site))
+
+
+def missing_packages() -> list:
+    """What the commands need that this Python cannot import."""
+    needed = {"numpy": "numpy", "scipy": "scipy", "sklearn": "scikit-learn"}
+    return [name for module, name in needed.items() if importlib.util.find_spec(module) is None]
+
+
 def main(argv) -> int:
     from_blender = "--" in argv
     argv = argv[argv.index("--") + 1:] if from_blender else argv[1:]
@@ -42,12 +58,20 @@ def main(argv) -> int:
     registered = package is not None
     if package is None:
         package = load_package()
+    output = importlib.import_module(package.__name__ + ".cli.output")
+    output.keep_stdout_for_results()  # before bpy loads: Blender 5.x logs to stdout from its first line
     cli = importlib.import_module(package.__name__ + ".cli")
     commands = ", ".join(cli.HANDLERS)
     if not argv or argv[0].replace("-", "_") not in cli.HANDLERS:
         print(f"usage: run.py COMMAND ARGS (a command: {commands})", file=sys.stderr)
-        print(f"error: {'no command' if not argv else 'unknown command ' + repr(argv[0])}", file=sys.stderr)
-        return 2
+        return output.refuse("no command" if not argv else f"unknown command {argv[0]!r}", output.wants_json(argv))
+    add_extension_wheels()
+    missing = missing_packages()
+    if missing:
+        return output.refuse(
+            f"this Python lacks {', '.join(missing)}, which the extension brings as wheels for Blender: run "
+            f"`blender -b -c {argv[0]} ...` with the extension installed, or this script with a Python that has "
+            f"them (pip install -r requirements.txt)", output.wants_json(argv))
     command = argv[0].replace("-", "_")
     if command == "fcol_segment":  # pure numpy: no Blender needed
         return cli.HANDLERS[command](argv[1:])
@@ -59,14 +83,6 @@ def main(argv) -> int:
     finally:
         if not registered:
             package.unregister()
-
-
-def stdout_closed_for_exit() -> None:
-    """The command's output is complete: what Blender prints while exiting (its leak report) goes to stderr."""
-    import os
-
-    sys.stdout.flush()
-    os.dup2(2, 1)
 
 
 def exit_process(code: int) -> None:
@@ -86,6 +102,4 @@ def exit_process(code: int) -> None:
 
 
 if __name__ == "__main__":
-    code = main(sys.argv)
-    stdout_closed_for_exit()
-    exit_process(code)
+    exit_process(main(sys.argv))

@@ -5,7 +5,7 @@
 
 Blender ships numpy; everything else the extension imports comes as wheels in
 the zip, which Blender installs into its extensions' site-packages when the
-zip is installed, taking the wheels that match its own Python. Blender 4.2-5.0
+zip is installed, taking the wheels that match its own Python. Blender 4.5-5.0
 run CPython 3.11, Blender 5.1 and later CPython 3.13, so the zip carries both.
 The steps:
 
@@ -82,14 +82,14 @@ class BlenderPython:
 
 
 PYTHONS = (
-    BlenderPython((3, 11), "3.11.9", "1.26.4", "Blender 4.2-5.0"),
+    BlenderPython((3, 11), "3.11.9", "1.26.4", "Blender 4.5-5.0"),
     # bpy 5.1.2 and later on PyPI require numpy>=2.2,<3 (5.1.0's metadata still said <2, which cannot
     # install on 3.13): the lowest numpy a Blender of this Python can have.
     BlenderPython((3, 13), "3.13.1", "2.2.0", "Blender 5.1+"),
 )
-# Exclusive. The newest Blender with a bpy on PyPI is 5.3 (Python 3.13); a later one may move to
-# another Python, for which the zip would hold no wheels.
-BLENDER_VERSION_MAX = "5.4.0"
+# Exclusive: up to 5.2 LTS, the newest Blender the tests run (`make test-bpy52`); a later one may
+# move to another Python, for which the zip would hold no wheels.
+BLENDER_VERSION_MAX = "5.3.0"
 
 _MANYLINUX = [f"manylinux_2_{minor}_x86_64" for minor in range(17, 29)]
 # Per Blender platform, the `pip download` tries, each as its --platform tags.

@@ -48,7 +48,15 @@ def test_every_command_is_registered_with_blender(addon):
     from furniture_colorizer import cli
 
     assert set(cli.HANDLERS) == COMMANDS
-    assert len(cli._handles) == len(COMMANDS)  # one register_cli_command handle each, for unregister()
+    assert cli._handles == []  # the bpy module: no `-c` to serve, so nothing is registered
+    # What Blender's binary does at register, in a process of its own: Blender reports the block
+    # each registration leaves when that process exits, which must not end this one's output.
+    script = ("import dev, bpy; from furniture_colorizer import cli; cli.register_commands(); "
+              "print(len(cli._handles)); cli.unregister(); print(len(cli._handles))")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    counts = [line for line in proc.stdout.splitlines() if line.isdigit()]  # the leak report is there too
+    assert counts == [str(len(COMMANDS)), "0"]  # one handle each, all removed again
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -141,7 +149,9 @@ result = {"install": sorted(bpy.ops.extensions.package_install_files(
 addon = importlib.import_module("bl_ext.user_default.furniture_colorizer")
 cli = importlib.import_module(addon.__name__ + ".cli")
 result["addon_file"] = addon.__file__
-result["handles"] = len(cli._handles)
+result["handles"] = len(cli._handles)  # none under the bpy module: it has no `-c`
+cli.register_commands()  # what enabling it in Blender's binary does
+result["handles_registered"] = len(cli._handles)
 # What `blender -b -c fcol_batch ARGS` calls: the registered handler, with the arguments after the id.
 argv = [scene, scene, "--mode", "recommend", "--theme", "ncp-001", "--seed", "1", "--out", out, "--json"]
 result["code"] = cli.HANDLERS["fcol_batch"](argv)
@@ -181,7 +191,7 @@ def test_the_installed_zip_runs_a_batch_through_its_registered_command(tmp_path)
     result = json.loads(lines[-1][len("RESULT "):])
     installed = user / "extensions" / "user_default" / "furniture_colorizer"
     assert result["install"] == ["FINISHED"] and Path(result["addon_file"]) == installed / "__init__.py"
-    assert result["handles"] == len(COMMANDS)
+    assert result["handles"] == 0 and result["handles_registered"] == len(COMMANDS)
     assert result["code"] == 0 and result["code_again"] == 0, proc.stderr[-3000:]
     assert result["enabled_after"]  # loading scenes did not disable the extension
     summaries = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]

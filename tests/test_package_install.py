@@ -176,9 +176,30 @@ def test_installed_zip_colorizes_the_sample_room_with_its_own_wheels(tmp_path):
     installed = extensions / "user_default" / "furniture_colorizer"
     assert Path(result["addon_file"]) == installed / "__init__.py"
     # The wheels from the zip, installed where Blender keeps extensions' wheels.
-    site_packages = extensions / ".local" / "lib" / "python3.11" / "site-packages"
+    python = f"python{sys.version_info.major}.{sys.version_info.minor}"  # 3.11 up to Blender 5.0, 3.13 from 5.1
+    site_packages = extensions / ".local" / "lib" / python / "site-packages"
     for name, file in result["modules"].items():
         assert Path(file).is_relative_to(site_packages), (name, file)
+
+    # The installed commands from a Python with numpy alone (what the bpy module brings): run.py
+    # finds the zip's wheels where Blender put them, and segments the sofa.
+    bare = tmp_path / "numpy-only"
+    bare.mkdir()
+    import numpy
+
+    numpy_dir = Path(numpy.__file__).parent
+    for folder in (numpy_dir, numpy_dir.parent / "numpy.libs"):
+        if folder.is_dir():
+            (bare / folder.name).symlink_to(folder)
+    bare_env = {k: v for k, v in env.items() if not k.startswith("PYTHON")}
+    bare_env["PYTHONPATH"] = str(bare)
+    segment = subprocess.run([sys.executable, "-S", str(installed / "cli" / "run.py"), "fcol_segment",
+                              str(ROOT / "samples" / "room" / "models" / "sofa2" / "sofa2.obj"),
+                              "--category", "sofa", "--json"],
+                             capture_output=True, text=True, timeout=300, cwd=tmp_path, env=bare_env)
+    assert segment.returncode == 0, segment.stderr[-3000:]
+    labels = json.loads(segment.stdout)
+    assert labels["ok"] and labels["category"] == "sofa" and labels["faces"], segment.stdout[:500]
 
     assert result["grabcut_iou"] > 0.9
 
