@@ -110,9 +110,9 @@ def test_a_photos_parts_take_the_best_written_swatch_of_a_wider_pool(empty_scene
     wide = colorization.photo_plans(photo, lib)
     narrow = part_swatches.plan_parts(photo, lib)
     assert len(wide) == len(narrow) == len(render.parts)
-    for w, n in zip(wide, narrow):
-        if not n.matches:
-            continue
+    compared = [(w, n) for w, n in zip(wide, narrow) if n.matches]
+    assert len(compared) >= 2, "the sofa's parts have swatch candidates to compare"
+    for w, n in compared:
         distances = [m.distance for m in w.matches]
         assert distances == sorted(distances) and len(w.matches) == len(n.matches)
         assert w.match.distance <= n.match.distance + 1e-9  # the pool holds the narrow one's candidates

@@ -15,8 +15,9 @@ FETCH = ROOT / "dev" / "build" / "fetch_sweethome3d.sh"
 @pytest.fixture(scope="module")
 def sh3d():
     if not (SH3D / ".complete").is_file():
-        if shutil.which("apt-get") is None or shutil.which("dpkg") is None:
-            pytest.skip("the Sweet Home 3D models come from Debian packages; apt-get is not available")
+        missing = [tool for tool in ("apt-get", "dpkg", "unzip") if shutil.which(tool) is None]
+        if missing:
+            pytest.skip(f"the Sweet Home 3D models come from Debian packages; {', '.join(missing)} missing")
         subprocess.run([str(FETCH), str(SH3D)], check=True, timeout=900)
     return SH3D
 

@@ -221,13 +221,14 @@ def test_the_aligned_views_votes_swap_roles_that_area_and_layout_cannot_tell_apa
     # a POANG-style chair: frame and cushion of one area and one layout; the outline says which is which
     stats = [stat("frame", 0.5, 0.5, 0.0, 1.0), stat("cushion", 0.5, 0.5, 0.0, 1.0)]
     photo = [part(0.5, 0.5, 0.0, 1.0), part(0.5, 0.5, 0.0, 1.0)]
-    plain = as_map(pm.match_photo_parts(photo, stats))
+    plain = pm.match_photo_parts(photo, stats)
+    # Without votes the two assignments tie, and the match says it cannot tell them apart.
+    assert plain.alternatives == 2 and plain.confidence == pytest.approx(0.5)
     votes = {"frame": [10, 900], "cushion": [800, 30]}  # pixels of each role over photo parts 0 and 1
-    voted = as_map(pm.match_photo_parts(photo, stats, votes=votes))
-    assert voted == {"frame": 1, "cushion": 0}
+    voted = pm.match_photo_parts(photo, stats, votes=votes)
+    assert as_map(voted) == {"frame": 1, "cushion": 0} and voted.confidence > 0.99
     swapped = as_map(pm.match_photo_parts(photo, stats, votes={"frame": [900, 10], "cushion": [30, 800]}))
     assert swapped == {"frame": 0, "cushion": 1}
-    assert plain in (voted, swapped)  # without votes it is one of them, by the enumeration's order
 
 
 def test_per_role_overlap_counts_a_small_role_as_much_as_a_large_one():

@@ -9,6 +9,9 @@ package=$1
 pk3=$2
 dir=$3
 if [ -f "$dir/.complete" ]; then exit 0; fi
+for tool in apt-get dpkg dpkg-deb; do
+  command -v "$tool" >/dev/null 2>&1 || { echo "error: $0 needs '$tool', which is not on PATH (Debian: apt-get install ${tool%%-*})" >&2; exit 127; }
+done
 mkdir -p "$dir/debs"
 cd "$dir/debs"
 if ! ls "${package}"_*.deb >/dev/null 2>&1; then

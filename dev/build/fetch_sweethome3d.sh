@@ -6,6 +6,9 @@
 set -euo pipefail
 dir=${1:-.cache/sh3d}
 if [ -f "$dir/.complete" ]; then exit 0; fi
+for tool in apt-get dpkg unzip; do
+  command -v "$tool" >/dev/null 2>&1 || { echo "error: $0 needs '$tool', which is not on PATH (Debian: apt-get install ${tool%%-*})" >&2; exit 127; }
+done
 mkdir -p "$dir/debs"
 cd "$dir/debs"
 if ! ls sweethome3d-furniture_*.deb >/dev/null 2>&1 || ! ls sweethome3d_*.deb >/dev/null 2>&1; then
