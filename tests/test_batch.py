@@ -3,6 +3,7 @@
 import json
 import multiprocessing
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -119,8 +120,9 @@ def test_unwritable_out_is_exit_2(tmp_path):
 def test_bad_arguments_exit_2(tmp_path):
     for bad in (["--samples", "0"], ["--resolution", "0", "0"], ["--seed", "abc"], ["--jobs", "-1"]):
         proc = batch(SCENES / "bedroom" / "scene.json", *bad, "--out", tmp_path)
-        # One error line (the bpy module may add its own exit-time memory report after it).
-        assert proc.returncode == 2 and proc.stderr.startswith("error:"), proc.stderr
+        # One error line; Blender 5.x logs its start to stderr before it ("00:00.016  color_management | ...").
+        ours = [line for line in proc.stderr.splitlines() if not re.match(r"\d\d:\d\d\.\d+ ", line)]
+        assert proc.returncode == 2 and ours[0].startswith("error:"), proc.stderr
         assert len([line for line in proc.stderr.splitlines() if line.lower().startswith("error:")
                     and "memory" not in line]) == 1 and "Traceback" not in proc.stderr
     assert not (tmp_path / "results.jsonl").exists()
