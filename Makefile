@@ -175,3 +175,21 @@ face-labels: models
 .PHONY: eval-single-piece
 eval-single-piece: models
 	$(DEV).eval.single_piece
+
+# docs/evaluation.md and the README's headline figures, from reports/*.json (tests/test_docs.py checks they agree).
+.PHONY: report
+report: setup
+	$(DEV).report
+
+# Every image the README shows, rebuilt from the shipped samples (small Cycles renders; the commands are the
+# ones printed under the images).
+DOCS_IMAGES := docs/images
+.PHONY: docs-images
+docs-images: setup
+	$(DEV).demo --out $(DOCS_IMAGES)/demo.png --before
+	$(DEV).demo --gallery --scenes living_room --out-dir $(DOCS_IMAGES)
+	$(PY) cli/run.py fcol_colorize --model samples/room/models/sofa2/sofa2.obj --category sofa \
+		--image-object render-sh3d-blendswap-cc0-couch-v0 --render $(DOCS_IMAGES)/colorize_sofa.png --before \
+		--resolution 240 200
+	$(PY) cli/run.py fcol_colorize --room samples/room/room.json --scene-record scene-ikea-00000321 \
+		--render $(DOCS_IMAGES)/scene_by_example.png --before --resolution 360 240
