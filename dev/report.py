@@ -374,7 +374,11 @@ def main(argv=None) -> int:
     parser.add_argument("--check", action="store_true", help="write nothing; exit 1 when the docs differ")
     args = parser.parse_args(argv)
     reports = load(paths.REPORTS)
-    wanted = {EVALUATION: evaluation(reports), README: readme_with_headline(README.read_text(), reports)}
+    try:
+        wanted = {EVALUATION: evaluation(reports), README: readme_with_headline(README.read_text(), reports)}
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     stale = [path for path, text in wanted.items() if not path.exists() or path.read_text() != text]
     if args.check:
         for path in stale:
