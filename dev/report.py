@@ -24,7 +24,8 @@ HEADLINE_END = "<!-- headline figures: end -->"
 
 SEG_SOURCES = {"sh3d": "Sweet Home 3D test models", "kenney_furniture_kit": "Kenney Furniture Kit, held out",
                "quaternius": "Quaternius"}
-SEG_VARIANTS = {"local+global": "local + global (the paper)", "local+global+context": "local + global + context (shipped)",
+SEG_VARIANTS = {"local+global": "local + global (the paper)",
+                "local+global+context": "local + global + context (shipped)",
                 "one_label": "one label for everything"}
 THEME_METHODS = {"no_theme": "no theme (gamma 0)", "paper": "the paper (strength 0)",
                  "retexture_by_theme": "Retexture by Theme", "adapted": "adapted (the default strength)"}
@@ -70,7 +71,8 @@ def segmentation(r) -> list:
         figures = seg["sources"][source]
         for variant, label in SEG_VARIANTS.items():
             m = figures[variant]
-            rows.append([f"{name} ({figures['test_models']}), {label}", num(m["accuracy"], 3), num(m["role_accuracy"], 3),
+            rows.append([f"{name} ({figures['test_models']}), {label}", num(m["accuracy"], 3),
+                         num(m["role_accuracy"], 3),
                          num(m["one_minus_precision"], 3), num(m["one_minus_rand_index"], 3), num(m["gce"], 3),
                          num(m["lce"], 3)])
     weakest = sorted(seg["sources"]["sh3d"]["per_category_role_accuracy"].items(), key=lambda kv: kv[1])[:3]
@@ -101,7 +103,8 @@ def single_piece(r) -> list:
         f"component holds {pct(sp['dominant_share'], 0)} of the area or more.",
         table(["held-out models as one piece", "one part (the vote)", "one label", "unary", "face path (graph cut)"],
               rows)
-        + ["", f"The graph cut's smoothness, by cross-validation on the training models: {sp['face_classifiers']['smoothness']:g}. "
+        + ["", "The graph cut's smoothness, by cross-validation on the training models: "
+           f"{sp['face_classifiers']['smoothness']:g}. "
            f"On a {bench['faces']:,}-face piece the graph cut took {bench['seconds_graph_cut_median']:.2f} s "
            f"(median) and the propagation {bench['seconds_propagation_median']:.2f} s."])
 
@@ -121,7 +124,8 @@ def colorize(r) -> list:
     c = r["colorize"]
     names = {"paper": "per-part retrieval (the paper)", "whole_object": "one swatch for the whole object",
              "flat_dominant": "the whole model in the reference's dominant colour",
-             "random_swatch": "a random swatch per part", "random_correspondence": "per-part retrieval, parts matched at random"}
+             "random_swatch": "a random swatch per part",
+             "random_correspondence": "per-part retrieval, parts matched at random"}
     rows = []
     for key, name in names.items():
         m = c["methods"][key]
@@ -168,7 +172,8 @@ def colorize_photo(r) -> list:
 
 def photo_match(r) -> list:
     pm = r["photo_match"]
-    names = {"photo_match": "area and layout (shipped weights)", "photo_match_with_materials": "the same with materials",
+    names = {"photo_match": "area and layout (shipped weights)",
+             "photo_match_with_materials": "the same with materials",
              "layout_only": "layout alone", "area_only": "area alone",
              "baseline_all_to_largest": "every role to the largest part"}
     rows = [[name, pct(pm["test"][key]["exact"]), pct(pm["test"][key]["area_weighted_role_accuracy"])]
@@ -184,8 +189,10 @@ def photo_match(r) -> list:
 def recommend(r) -> list:
     rec = r["recommend"]
     opt, abl = rec["optimality"], rec["ablation"]
-    names = {"full": "full (beta 1, gamma 10)", "no_theme": "without the theme (gamma 0)", "theme_only": "the theme alone"}
-    rows = [[name, num(abl[key]["theme_distance"]), num(abl[key]["data_log_likelihood"])] for key, name in names.items()]
+    names = {"full": "full (beta 1, gamma 10)", "no_theme": "without the theme (gamma 0)",
+             "theme_only": "the theme alone"}
+    rows = [[name, num(abl[key]["theme_distance"]), num(abl[key]["data_log_likelihood"])]
+            for key, name in names.items()]
     checks = abl["checks"]
     return section(
         "Recommend a scheme", rec["command"], "recommend",
@@ -195,8 +202,9 @@ def recommend(r) -> list:
         f"scenes x 20 themes ({abl['cases']} cases): theme distance is equation 7 in CIELAB (lower is nearer the "
         "theme), data log-likelihood is -E_D.",
         table(["variant", "theme distance", "data log-likelihood"], rows)
-        + ["", f"The full energy is nearer the theme than without it in {pct(checks['share_full_theme_distance_le_no_theme'], 0)} "
-           f"of cases and more likely under the data than the theme alone in {pct(checks['share_full_data_ll_ge_theme_only'], 0)}. "
+        + ["", "The full energy is nearer the theme than without it in "
+           f"{pct(checks['share_full_theme_distance_le_no_theme'], 0)} of cases and more likely under the data "
+           f"than the theme alone in {pct(checks['share_full_data_ll_ge_theme_only'], 0)}. "
            "Time per scene in Blender, warm (MRF, segmentation with cached features, retrieval, writing; no render):",
            "", *per_scene({"time": rec["time_per_scene_s"]})])
 
@@ -212,7 +220,8 @@ def theme(r) -> list:
                for s, m in strengths["adapted"].items()]
     check_rows = [[target, "yes" if c["met"] else "no", f"{c['value']:g}"] for target, c in t["checks"].items()]
     spread = t["seed_spread"]["methods"]
-    seeds = [[THEME_METHODS[key], ", ".join(num(v) for v in m["own"]), num(m["render_own_std"])] for key, m in spread.items()]
+    seeds = [[THEME_METHODS[key], ", ".join(num(v) for v in m["own"]), num(m["render_own_std"])]
+             for key, m in spread.items()]
     return section(
         "Theme strength", t["command"], "theme",
         f"Each recommendation of the five sample scenes x {len(t['themes'])} test themes (Adobe Color themes, never "
@@ -227,7 +236,8 @@ def theme(r) -> list:
            *table(["method", "own", "specificity", "plausibility"], s_rows),
            "", "The targets:", "", *table(["target", "met", "value"], check_rows),
            "", "`own` over five K-means starts of the palette (seeds "
-           + ", ".join(str(s) for s in t["seed_spread"]["seeds"]) + ") and the standard deviation of one render's `own`:",
+           + ", ".join(str(s) for s in t["seed_spread"]["seeds"])
+           + ") and the standard deviation of one render's `own`:",
            "", *table(["method", "own by seed", "one render's std"], seeds),
            "", "Time per scene as measured during the run (wall time, with renders beside it):", "",
            *per_scene({"time": t["time_per_scene_s"]}),
@@ -249,7 +259,8 @@ def theme_bound(r) -> list:
 def theme_costs(r) -> list:
     c = r["theme_costs"]
     names = {"adapted": "adapted, as written", "flat_recolourable": "recolourable slots flat in their written colour",
-             "flat_recolourable_matte": "the same, matte", "flat_all": "every slot flat and matte in its written colour",
+             "flat_recolourable_matte": "the same, matte",
+             "flat_all": "every slot flat and matte in its written colour",
              "flat_all_natural_on_theme": "the same, natural slots in their nearest theme colour"}
     return section(
         "Where the distance to the bound goes", ".venv/bin/python -m dev.eval.theme_costs --tuning", "theme_costs",
@@ -271,8 +282,8 @@ def palette_space(r) -> list:
 
 def bench(r) -> list:
     b = r["bench"]
-    seg = [[f"{b['segment_triangles'][k]:,}", f"{b['segment_cold_s'][k]:.2f} s", f"{1000 * b['segment_cached_s'][k]:.1f} ms"]
-           for k in b["segment_triangles"]]
+    seg = [[f"{b['segment_triangles'][k]:,}", f"{b['segment_cold_s'][k]:.2f} s",
+            f"{1000 * b['segment_cached_s'][k]:.1f} ms"] for k in b["segment_triangles"]]
     runs = b["batch_scenes_per_min"]
     return section(
         "Benchmarks", "make bench", "bench",
@@ -281,7 +292,8 @@ def bench(r) -> list:
             ["palette of a 512x512 photo region (sampled K-means)", f"{b['palette_512_ms']:.1f} ms"],
             ["the same over all pixels", f"{b['palette_512_all_pixels_ms']:.0f} ms "
                                          f"({b['palette_512_speedup_vs_all_pixels']:g}x slower)"],
-            ["CIELAB gap per palette entry, sample vs all pixels", num(b["palette_512_sampled_vs_all_pixels_mean_lab_gap"], 2)],
+            ["CIELAB gap per palette entry, sample vs all pixels",
+             num(b["palette_512_sampled_vs_all_pixels_mean_lab_gap"], 2)],
             ["colorize the sample sofa by image (first)", f"{b['colorize_object_s'] * 1000:.0f} ms "
                                                           f"({b['colorize_object_first_s']:.2f} s)"],
             [f"scene by example, {b['scene_by_example_objects']} objects (first)",
@@ -292,7 +304,8 @@ def bench(r) -> list:
         ])
         + ["", "Segmentation, cold (features and vote) and with the features cached:", "",
            *table(["triangles", "cold", "cached"], seg),
-           "", "Recommend and write a sample scene (the whole action; no render), warm and the first time in a session:", "",
+           "", "Recommend and write a sample scene (the whole action; no render), warm and the first time "
+           "in a session:", "",
            *per_scene({"warm": b["recommend_write_scene_s"], "first": b["recommend_write_scene_first_s"]})])
 
 
@@ -348,13 +361,15 @@ def headline(reports: dict) -> str:
          f"{num(c['methods']['paper']['mean_palette_distance'])} "
          f"({num(c['methods']['whole_object']['mean_palette_distance'])})", "`make eval-colorize`"],
         ["colorize from a photo: distance to the photo (its dominant colour)",
-         f"{num(photo['aligned']['mean_symmetric_distance'])} ({num(photo['flat_dominant']['mean_symmetric_distance'])})",
+         f"{num(photo['aligned']['mean_symmetric_distance'])} "
+         f"({num(photo['flat_dominant']['mean_symmetric_distance'])})",
          "`make eval-colorize`"],
         ["recommend: the sampler finds the exact optimum",
          f"{round(rec['optimality']['optimum_rate'] * rec['optimality']['cases'])} of {rec['optimality']['cases']}",
          "`make eval-recommend`"],
         ["theme followed: specificity, 1 = no effect (the paper's method)",
-         f"{num(theme_m['adapted']['specificity'], 3)} ({num(theme_m['paper']['specificity'], 3)})", "`make eval-theme`"],
+         f"{num(theme_m['adapted']['specificity'], 3)} ({num(theme_m['paper']['specificity'], 3)})",
+         "`make eval-theme`"],
         ["recommend and write a sample scene", f"{min(writes):.2f}-{max(writes):.2f} s", "`make bench`"],
         ["batch, scenes a minute (1 worker)", f"{b['batch_scenes_per_min']['jobs1']:g}", "`make bench`"],
     ]
