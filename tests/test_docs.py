@@ -71,3 +71,34 @@ def test_the_image_pattern_finds_both_forms(tmp_path):
     doc = tmp_path / "x.md"
     doc.write_text('![a](docs/images/a.png) and <img src="b.jpg" width="320">\n')
     assert images(doc) == ["docs/images/a.png", "b.jpg"]
+
+
+def make_targets() -> set:
+    text = (ROOT / "Makefile").read_text()
+    return {m for m in re.findall(r"^([A-Za-z0-9_.-]+):(?!=)", text, re.M)}
+
+
+def test_every_make_target_the_docs_name_exists():
+    named = set()
+    for doc in DOCS:
+        text = doc.read_text()
+        named |= set(re.findall(r"`make ([a-z0-9-]+)", text))
+        for row in re.findall(r"^\| (`make [^|]*)\|", text, re.M):  # a table row: `make a`, `b`, `c`
+            named |= {token.removeprefix("make ") for token in re.findall(r"`([^`]+)`", row)}
+    assert {"demo", "test", "report", "docs-images"} <= named
+    assert not named - make_targets(), f"the docs name make targets the Makefile lacks: {named - make_targets()}"
+
+
+def test_every_development_module_the_docs_name_exists():
+    named = set()
+    for doc in DOCS:
+        named |= set(re.findall(r"python -m (dev(?:\.[a-z_]+)+)", doc.read_text()))
+    assert "dev.demo" in named
+    missing = [m for m in sorted(named) if not (ROOT / (m.replace(".", "/") + ".py")).is_file()
+               and not (ROOT / m.replace(".", "/") / "__init__.py").is_file()]
+    assert not missing, f"the docs name modules that do not exist: {missing}"
+
+
+def test_every_report_has_its_section(reports):
+    page = report.EVALUATION.read_text()
+    assert not [name for name in reports if f"`reports/{name}.json`" not in page]
