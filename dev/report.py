@@ -10,6 +10,7 @@ nothing and exits 1 when either differs from what the reports give.
 """
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -47,6 +48,16 @@ def num(value, digits=1) -> str:
 
 def ci(pair, digits=1) -> str:
     return f"{pair[0]:.{digits}f} to {pair[1]:.{digits}f}"
+
+
+def anchor(title: str) -> str:
+    """The fragment a Markdown renderer gives a heading (GitHub's rule: lower case, spaces to hyphens)."""
+    return re.sub(r"[^a-z0-9 -]", "", title.lower()).replace(" ", "-")
+
+
+def link(command: str, title: str) -> str:
+    """The command, linked to its section of docs/evaluation.md."""
+    return f"[`{command}`](docs/evaluation.md#{anchor(title)})"
 
 
 def table(header, rows) -> list:
@@ -350,28 +361,32 @@ def headline(reports: dict) -> str:
     photo = c["photo"]["methods"]
     theme_m = t["methods"]
     writes = b["recommend_write_scene_s"].values()
+    seg_link = link("make eval-seg", "Segmentation")
+    psb_link = link("make eval-psb", "Princeton Segmentation Benchmark")
+    bench_link = link("make bench", "Benchmarks")
     rows = [
         ["parts found on held-out models: roles right, by area (one label for all)",
-         f"{pct(sh3d[shipped]['role_accuracy'])} ({pct(sh3d['one_label']['role_accuracy'])})", "`make eval-seg`"],
+         f"{pct(sh3d[shipped]['role_accuracy'])} ({pct(sh3d['one_label']['role_accuracy'])})", seg_link],
         ["the same on another maker's furniture, never trained on",
-         f"{pct(kenney[shipped]['role_accuracy'])} ({pct(kenney['one_label']['role_accuracy'])})", "`make eval-seg`"],
+         f"{pct(kenney[shipped]['role_accuracy'])} ({pct(kenney['one_label']['role_accuracy'])})", seg_link],
         ["single-piece meshes labelled face by face, chairs / tables",
-         f"{pct(psb_figures['chair']['accuracy'])} / {pct(psb_figures['table']['accuracy'])}", "`make eval-psb`"],
+         f"{pct(psb_figures['chair']['accuracy'])} / {pct(psb_figures['table']['accuracy'])}", psb_link],
         ["colorize by image: distance to the reference (one swatch for all)",
          f"{num(c['methods']['paper']['mean_palette_distance'])} "
-         f"({num(c['methods']['whole_object']['mean_palette_distance'])})", "`make eval-colorize`"],
+         f"({num(c['methods']['whole_object']['mean_palette_distance'])})",
+         link("make eval-colorize", "Colorize by image")],
         ["colorize from a photo: distance to the photo (its dominant colour)",
          f"{num(photo['aligned']['mean_symmetric_distance'])} "
          f"({num(photo['flat_dominant']['mean_symmetric_distance'])})",
-         "`make eval-colorize`"],
+         link("make eval-colorize", "Colorize from a photo")],
         ["recommend: the sampler finds the exact optimum",
          f"{round(rec['optimality']['optimum_rate'] * rec['optimality']['cases'])} of {rec['optimality']['cases']}",
-         "`make eval-recommend`"],
+         link("make eval-recommend", "Recommend a scheme")],
         ["theme followed: specificity, 1 = no effect (the paper's method)",
          f"{num(theme_m['adapted']['specificity'], 3)} ({num(theme_m['paper']['specificity'], 3)})",
-         "`make eval-theme`"],
-        ["recommend and write a sample scene", f"{min(writes):.2f}-{max(writes):.2f} s", "`make bench`"],
-        ["batch, scenes a minute (1 worker)", f"{b['batch_scenes_per_min']['jobs1']:g}", "`make bench`"],
+         link("make eval-theme", "Theme strength")],
+        ["recommend and write a sample scene", f"{min(writes):.2f}-{max(writes):.2f} s", bench_link],
+        ["batch, scenes a minute (1 worker)", f"{b['batch_scenes_per_min']['jobs1']:g}", bench_link],
     ]
     return "\n".join([HEADLINE_BEGIN, *table(["what", "figure", "measured by"], rows), HEADLINE_END])
 

@@ -102,3 +102,15 @@ def test_every_development_module_the_docs_name_exists():
 def test_every_report_has_its_section(reports):
     page = report.EVALUATION.read_text()
     assert not [name for name in reports if f"`reports/{name}.json`" not in page]
+
+
+def test_every_link_into_the_evaluation_page_finds_its_section():
+    headings = {report.anchor(h) for h in re.findall(r"^#+ (.+)$", report.EVALUATION.read_text(), re.M)}
+    fragments = re.findall(r"\(docs/evaluation\.md#([^)]+)\)", (ROOT / "README.md").read_text())
+    assert fragments, "the README links to no section of docs/evaluation.md"
+    assert not set(fragments) - headings, f"links to sections that do not exist: {set(fragments) - headings}"
+
+
+def test_a_heading_anchor_is_the_renderers():
+    assert report.anchor("Colorize from a photo") == "colorize-from-a-photo"
+    assert report.anchor("What the theme measure allows") == "what-the-theme-measure-allows"
