@@ -8,7 +8,7 @@ renders the result and prints where the image is. Then (--no-recommend to
 skip) it builds the sample scene sharing the most categories with a database
 scene record twice: once with "Recommend Scheme" from the theme
 (out/demo_recommend.png), once colorized by that record with "Scene by
-Example" (out/demo_by_example.png), both 320x240 at 16 samples; the
+Example" (out/demo_by_example.png), both at --resolution and --samples; the
 recommended room is also written beside the theme's swatches
 (out/demo_recommend_theme.jpg).
 
