@@ -24,7 +24,13 @@ $(STAMP): requirements.txt
 	touch $(STAMP)
 
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -m "not network"
+
+# The tests that download on a clean machine (Debian packages, PyPI wheels) and those that need the
+# full model library, which `make models` builds from Debian's Sweet Home 3D packages.
+.PHONY: test-network
+test-network: setup models
+	$(PY) -m pytest -q -m "network or library"
 
 demo: setup
 	$(DEV).demo --out out/demo.png

@@ -87,6 +87,8 @@ PYTHONS = (
     # install on 3.13): the lowest numpy a Blender of this Python can have.
     BlenderPython((3, 13), "3.13.1", "2.2.0", "Blender 5.1+"),
 )
+# Blender 4.5 LTS is the last Blender for Intel Macs, so no Blender there runs Python 3.13.
+PYTHONS_OF = {"macos-x64": tuple(p for p in PYTHONS if p.version == (3, 11))}
 # Exclusive: up to 5.2 LTS, the newest Blender the tests run (`make test-bpy52`); a later one may
 # move to another Python, for which the zip would hold no wheels.
 BLENDER_VERSION_MAX = "5.3.0"
@@ -215,13 +217,14 @@ def python_wheels(platform: str, python: BlenderPython, pins: dict, folder: Path
 
 
 def collect_wheels(platforms: list[str], cache: Path) -> dict[str, list[Path]]:
-    """Per platform, the wheels for every Python in PYTHONS (one file once, where a wheel serves several)."""
+    """Per platform, the wheels for every Python a Blender there runs (one file once, where a wheel serves several)."""
     pins = requirement_pins()
     chosen = {}
     for platform in platforms:
         folder = cache / platform
         folder.mkdir(parents=True, exist_ok=True)
-        wheels = {w.name: w for python in PYTHONS for w in python_wheels(platform, python, pins, folder)}
+        wheels = {w.name: w for python in PYTHONS_OF.get(platform, PYTHONS)
+                  for w in python_wheels(platform, python, pins, folder)}
         chosen[platform] = list(wheels.values())
     return chosen
 

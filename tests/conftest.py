@@ -16,6 +16,21 @@ import dev  # noqa: F401  (loads the repository as furniture_colorizer)
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "blender: drives the real Blender through the bpy module")
+    config.addinivalue_line("markers", "network: downloads what a clean machine lacks (Debian packages, PyPI "
+                            "wheels); `make test` leaves these out, `make test-network` runs them")
+    config.addinivalue_line("markers", "library: needs the full model library in .cache (`make models`, "
+                            "which `make test-network` runs first); skipped without it")
+
+
+def pytest_collection_modifyitems(config, items):
+    from dev import paths
+
+    if (paths.MODELS / "index.json").is_file() and (paths.OUTSIDE_MODELS / "quaternius" / "index.json").is_file():
+        return
+    skip = pytest.mark.skip(reason="needs the full model library (make models)")
+    for item in items:
+        if "library" in item.keywords:
+            item.add_marker(skip)
 
 
 @pytest.fixture(scope="session")

@@ -11,14 +11,12 @@ from dev import paths
 
 pytestmark = pytest.mark.blender
 
-MODELS = paths.MODELS
+MODELS = paths.TEST_LIBRARY  # a few held-out library models, committed: no `make models` needed
 COLOURS = np.array([(0.75, 0.2, 0.15), (0.15, 0.45, 0.2), (0.2, 0.25, 0.7), (0.8, 0.7, 0.2),
                     (0.55, 0.2, 0.6), (0.2, 0.6, 0.65), (0.9, 0.5, 0.3), (0.4, 0.3, 0.2)])
 
 
 def library_model(category: str) -> dict:
-    if not (MODELS / "index.json").is_file():
-        pytest.skip("no model library (make models)")
     index = json.loads((MODELS / "index.json").read_text())["models"]
     record = sorted((r for r in index if r["category"] == category and r["split"] == "test"
                      and (MODELS / f"{r['id']}.npz").is_file()), key=lambda r: r["id"])[0]

@@ -11,6 +11,8 @@ from furniture_colorizer.core.database import Database
 
 FETCH = ROOT / "dev" / "build" / "fetch_sweethome3d.sh"
 
+pytestmark = pytest.mark.network  # the Sweet Home 3D packages from Debian, on a clean machine
+
 
 @pytest.fixture(scope="module")
 def sh3d():

@@ -1,6 +1,6 @@
 """dev/eval/colorize.py on one small held-out model and one reference, with tiny renders.
 
-Needs the model library built by dev/build/model_library.py (make models); skipped without it.
+The held-out models come from the tests' library (tests/fixtures/library, committed).
 """
 
 import math
@@ -13,7 +13,7 @@ from dev import paths
 
 bpy = pytest.importorskip("bpy")
 
-MODELS = paths.MODELS
+MODELS = paths.TEST_LIBRARY
 
 from dev.eval import colorize as ev  # noqa: E402
 
@@ -25,14 +25,11 @@ SAMPLES = 4
 
 @pytest.fixture(scope="module")
 def scene(addon, tmp_path_factory):
-    if not (MODELS / "index.json").is_file():
-        pytest.skip(f"no model library at {MODELS}")
     from furniture_colorizer.bridge import colorization, library
 
     references = ev.training_references(colorization.get_database())
     records = [r for r in ev.held_out_models(MODELS) if references.get(r["category"])]
-    if not records:
-        pytest.skip("no held-out model with a training reference of its category")
+    assert records, "the tests' library has a held-out model of a category with training references"
     record = min(records, key=lambda r: (r["n_triangles"], r["id"]))
     obj = ev.build_scene(bpy, ev.load_model(MODELS, record), record["category"], RESOLUTION, SAMPLES)
     workdir = tmp_path_factory.mktemp("eval-colorize")

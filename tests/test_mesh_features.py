@@ -8,7 +8,7 @@ import pytest
 
 from furniture_colorizer.core import mesh_features as mf
 
-MODELS = Path(__file__).resolve().parents[1] / ".cache" / "fcol-database" / "models"
+MODELS = Path(__file__).resolve().parent / "fixtures" / "library"  # committed: dev/build/test_library.py
 NAMES = mf.LOCAL_FEATURE_NAMES
 
 
@@ -464,13 +464,7 @@ def test_component_ids_out_of_range_are_refused():
 
 
 def test_real_model_components_get_distinct_descriptors():
-    path = MODELS / "sh3d-scopia-armchair.npz"
-    if not path.exists():
-        candidates = sorted(MODELS.glob("*.npz")) if MODELS.exists() else []
-        if not candidates:
-            pytest.skip("no furniture model library in .cache/fcol-database/models")
-        path = candidates[0]
-    data = np.load(path)
+    data = np.load(MODELS / "sh3d-blendswap-ccby-armChair2.npz", allow_pickle=False)
     v, f, c = data["vertices"], data["triangles"], data["tri_component"]
     n = len(data["component_role"])
     sample, local, glob, context = check_outputs(v, f, c, n)

@@ -359,6 +359,7 @@ def test_a_model_is_built_once_then_cached(tmp_path):
 # --- a quick build on the real Sweet Home 3D cache ----------------------------------------------------------
 
 
+@pytest.mark.network  # the Sweet Home 3D package, downloaded by `make sh3d` on a clean machine
 @pytest.mark.skipif(not (SH3D / "catalogs").is_dir(), reason="no Sweet Home 3D cache (make sh3d)")
 def test_quick_build_on_real_models(tmp_path, capsys):
     out = tmp_path / "models"

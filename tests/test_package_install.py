@@ -31,6 +31,7 @@ THEME = "#264653 #2A9D8F #E9C46A #F4A261 #E76F51"
 
 pytestmark = [
     pytest.mark.blender,
+    pytest.mark.network,  # the wheels come from PyPI into .cache/wheels on a clean machine
     pytest.mark.skipif(not (sys.platform == "linux" and platform.machine() == "x86_64"),
                        reason="installs the linux-x64 package"),
 ]

@@ -1,6 +1,6 @@
 """Render image objects from one real labelled model: exact role masks, parts by material, palettes.
 
-Needs the model library built by dev/build/model_library.py (make models); skipped without it.
+Needs the full model library and its Sweet Home 3D textures (make models), marked `library`.
 """
 
 import json
@@ -18,7 +18,7 @@ SH3D = paths.SH3D
 
 from dev.build import render_objects as ro  # noqa: E402
 
-pytestmark = pytest.mark.blender
+pytestmark = [pytest.mark.blender, pytest.mark.library]
 
 
 def pick_model(records: list) -> dict:
@@ -36,8 +36,6 @@ def pick_model(records: list) -> dict:
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
     index = MODELS / "index.json"
-    if not index.is_file():
-        pytest.skip(f"no model library at {index}")
     record = pick_model(json.loads(index.read_text())["models"])
     out = tmp_path_factory.mktemp("renders")
     for folder in ("views", "thumbs"):

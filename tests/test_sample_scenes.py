@@ -130,7 +130,7 @@ def test_every_model_file_is_there_unchanged_and_cc0():
             assert item["model"] == f"../models/{model_folder(item)}/{MODELS[model_folder(item)]['obj']}"
 
 
-@pytest.mark.skipif(not INDEX.is_file() or not SH3D.is_dir(), reason="needs the model library index in .cache")
+@pytest.mark.library
 def test_the_index_and_licence_files_say_cc0():
     index = json.loads(INDEX.read_text(encoding="utf-8"))
     by_id = {m["id"]: m for m in index["models"]}

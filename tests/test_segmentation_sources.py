@@ -152,8 +152,7 @@ def test_a_model_with_hundreds_of_materials_takes_bounded_time(classifiers):
 
 # --- outside sources and reproducibility ------------------------------------------------------------------
 
-@pytest.mark.skipif(not (OUTSIDE / "kenney_furniture_kit" / "index.json").is_file(),
-                    reason="no outside library (python -m dev.build.outside_models)")
+@pytest.mark.library
 def test_outside_library_labels_are_in_the_role_vocabulary_and_reviewed():
     from dev.build import outside_models
 
@@ -174,9 +173,7 @@ def test_outside_library_labels_are_in_the_role_vocabulary_and_reviewed():
     assert outside_models.category_of("kitchenFridge") is None
 
 
-@pytest.mark.skipif(not (MODELS / "index.json").is_file() or
-                    not (OUTSIDE / "kenney_furniture_kit" / "index.json").is_file(),
-                    reason="no model library (make models, python -m dev.build.outside_models)")
+@pytest.mark.library
 def test_two_small_evaluation_runs_give_identical_reports(tmp_path):
     from dev.eval import segmentation as evaluation
 
@@ -197,7 +194,7 @@ def test_two_small_evaluation_runs_give_identical_reports(tmp_path):
 
 # --- label conventions and the report --------------------------------------------------------------------
 
-@pytest.mark.skipif(not (MODELS / "index.json").is_file(), reason="no model library (make models)")
+@pytest.mark.library
 def test_sofas_and_chairs_follow_the_reviewed_conventions():
     # database/overrides/roles.json (_sofas, _chairs): a sofa's loose cushions are its pillows, seat or back,
     # never a separate "cushion"; a chair's pedestal is its legs, its seat slats its seat.
