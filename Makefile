@@ -94,10 +94,11 @@ eval-recommend: setup
 
 # Rooms that follow the user's theme, measured on rendered pixels: the five sample scenes x 20 themes,
 # no theme / the paper / Retexture by Theme / theme-adapted recommendation: reports/theme.json and
-# reports/theme_sheet.png.
+# reports/theme_sheet.png; run three times in fresh processes with empty caches (the third with another
+# machine's float arithmetic), which `reproducible` and `other_machine` compare.
 .PHONY: eval-theme
 eval-theme: setup
-	$(DEV).eval.theme --strengths 0.5,1.0
+	$(DEV).eval.theme --strengths 0.5,1.0 --check-reproducible
 
 zip: setup
 	mkdir -p dist

@@ -252,9 +252,24 @@ def theme(r) -> list:
            "", *table(["method", "own by seed", "one render's std"], seeds),
            "", "Time per scene as measured during the run (wall time, with renders beside it):", "",
            *per_scene({"time": t["time_per_scene_s"]}),
-           "", f"A second run reproduced the figures: {'yes' if t['reproducible']['figures_equal'] else 'no'} "
-           f"({t['reproducible']['renders_equal']} renders equal).", "",
+           "", *reproducibility(t), "",
            f"![The theme contact sheet](../{t['contact_sheet']})"])
+
+
+def reproducibility(t) -> list:
+    """How the theme evaluation's figures held over fresh runs with empty caches (--check-reproducible)."""
+    def yes(flag):
+        return "yes" if flag else "no"
+
+    same, other = t["reproducible"], t.get("other_machine")
+    lines = [f"Two runs, each in a fresh process with every cache empty: figures equal {yes(same['figures_equal'])}, "
+             f"decisions equal {yes(same['decisions_equal'])}, {same['renders_equal']} render palettes equal "
+             f"(wall time {' s, '.join(str(s) for s in same['wall_s'])} s)."]
+    if other:
+        lines += ["", f"A third run with another machine's float arithmetic ({', '.join(f'`{k}={v}`' for k, v in other['env'].items())}): "
+                  f"decisions equal {yes(other['decisions_equal'])}, {other['renders_equal']} render palettes equal, "
+                  f"the largest difference of a figure {other['largest_figure_difference']}."]
+    return lines
 
 
 def theme_bound(r) -> list:

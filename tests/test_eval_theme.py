@@ -46,3 +46,22 @@ def test_seed_spread_gives_each_seeds_figures_and_counts_the_checks_it_meets():
     assert spread["checks_met_at_seeds"]["own <= retexture_by_theme"] == 1
     assert spread["checks_met_at_seeds"]["specificity <= 0.5"] == 1
     assert spread["checks_met_at_seeds"]["natural_ok = 1"] == n + 1
+
+
+def _report(palette, state, own):
+    return {"inputs": {"render": "r", "decisions": "d"},
+            "methods": {"adapted": {"own": own, "specificity": 0.5}}, "strengths": None,
+            "seed_spread": {"methods": {"adapted": {"own": [own, own]}}},
+            "renders": [{"path": f".cache/x/run/bedroom/{state}.png", "palette": palette}]}
+
+
+def test_fresh_runs_are_compared_by_decisions_figures_and_render_palettes():
+    a = _report(["#010203"], "k1", 100.0)
+    assert eval_theme.compare_runs(a, _report(["#010203"], "k1", 100.0)) == {
+        "inputs_equal": True, "decisions_equal": True, "figures_equal": True,
+        "largest_figure_difference": 0.0, "renders_equal": "1 of 1"}
+    # The same written state (its key) in another folder, measured into another palette.
+    moved = eval_theme.compare_runs(a, _report(["#010204"], "k1", 100.27))
+    assert moved["decisions_equal"] and not moved["figures_equal"] and moved["renders_equal"] == "0 of 1"
+    assert moved["largest_figure_difference"] == 0.27
+    assert not eval_theme.compare_runs(a, _report(["#010203"], "k2", 100.0))["decisions_equal"]

@@ -56,7 +56,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import shutil
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -76,6 +79,10 @@ COOL, PASTEL, DARK, OTHER = 8, 4, 4, 4
 TUNING = {"cool": COOL, "pastel": PASTEL, "dark": DARK, "other": OTHER}
 RENDER = (80, 60)
 SAMPLES = 8
+# Cycles' settings of every measuring render besides its size and samples (the denoiser is used where
+# this Blender has it, which the render key records).
+CYCLES = {"device": "CPU", "use_adaptive_sampling": False, "max_bounces": 4, "diffuse_bounces": 2,
+          "glossy_bounces": 1, "transmission_bounces": 4}
 WORLD_STRENGTH = 1.0
 WARM_RUNS = 3
 METHODS = ("no_theme", "paper", "retexture_by_theme", "adapted")
@@ -206,14 +213,10 @@ def render_palette(path: Path) -> tuple:
     r.filepath = str(path)
     r.use_file_extension = False
     cycles = scene.cycles
-    cycles.device = "CPU"
     cycles.samples = SAMPLES
-    cycles.use_adaptive_sampling = False
     cycles.use_denoising = bridge_render._has_oidn()
-    cycles.max_bounces = 4
-    cycles.diffuse_bounces = 2
-    cycles.glossy_bounces = 1
-    cycles.transmission_bounces = 4
+    for name, value in CYCLES.items():
+        setattr(cycles, name, value)
     path.parent.mkdir(parents=True, exist_ok=True)
     bpy.ops.render.render(write_still=True)
     image = bpy.data.images.load(str(path), check_existing=False)
@@ -309,12 +312,11 @@ def measure_written(furniture, lib, model) -> dict:
 
 # --- the render cache ----------------------------------------------------------------------------------
 
-CACHE_FILE = RENDERS / "cache.json"
 # What a render shows besides the written materials' names: the shader's nodes, the UV projection, the
 # recolouring formulas and the swatch images (named by the library's index). A cached render made under
 # other code or swatches is another state: without them in the key, a run after a change to any of these
 # read renders of the old code and its figures differed from those of a fresh run.
-RENDER_INPUTS = ("bridge/materials.py", "bridge/uv.py", "core/recolour.py", "core/materials.py",
+RENDER_INPUTS = ("bridge/materials.py", "bridge/uv.py", "core/recolour.py", "core/materials.py", "core/palette.py",
                  "database/textures/library.json")
 # What decides what is written (the code, the classifiers that say what a part is, the scheme model, the
 # database), recorded in the report: two reports of equal inputs have equal figures, and two reports whose
@@ -345,10 +347,12 @@ def state_key(scene: str, furniture) -> str:
     swatch and its tint), polygons' material indices and UV coordinates."""
     import bpy
 
+    from furniture_colorizer.bridge import render as bridge_render
+
     if not _render_inputs:
         _render_inputs.append(files_digest(RENDER_INPUTS))
-    h = hashlib.sha1(json.dumps([scene, RENDER, SAMPLES, WORLD_STRENGTH, bpy.app.version_string,
-                                 _render_inputs[0]]).encode())
+    h = hashlib.sha1(json.dumps([scene, RENDER, SAMPLES, CYCLES, bridge_render._has_oidn(), WORLD_STRENGTH,
+                                 bpy.app.version_string, _render_inputs[0]]).encode())
     for obj in sorted(furniture, key=lambda o: o.name):
         h.update(obj.name.encode())
         for slot in obj.material_slots:
@@ -365,9 +369,13 @@ def state_key(scene: str, furniture) -> str:
 
 def load_cache() -> dict:
     try:
-        return json.loads(CACHE_FILE.read_text(encoding="utf-8"))
+        return json.loads((RENDERS / "cache.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return {}
+
+
+def save_cache(cache: dict) -> None:
+    files.write_json(RENDERS / "cache.json", cache)
 
 
 def cached_render(cache: dict, scene: str, furniture) -> tuple:
@@ -492,7 +500,7 @@ def run(themes: list, scenes: list, strengths: list, report_path: Path, sheet_pa
                                 "own_other_seeds": [round(o, 2) for o, _ in seeds]})
                 if t < SHEET_THEMES and method in METHODS:
                     sheet[(scene, t, method)] = path
-        files.write_json(CACHE_FILE, cache)
+        save_cache(cache)
         print(f"{scene}: {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     summary = {m: summarise(rows[m], themes) for m in METHODS}
     # The strengths compared on the same themes: the default's rows on those themes beside the others'.
@@ -553,6 +561,73 @@ def compare_previous(report: dict, path: Path) -> dict | None:
             and before.get("strengths") == report["strengths"],
             "renders_equal": f"{same} of {len(report['renders'])}",
             "previous_inputs": before.get("inputs")}
+
+
+# The third run of --check-reproducible computes as another machine would: OpenBLAS's kernels
+# for an older CPU (no FMA), numpy without its AVX-512 loops, one thread for BLAS and OpenMP. Their
+# float results differ from this machine's in the last bits (a Gram matrix's sum: ...129061360 25 against
+# ...129061360 26), which shows whether such differences move a decision.
+OTHER_MACHINE = {"OPENBLAS_CORETYPE": "Sandybridge", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+                 "NPY_DISABLE_CPU_FEATURES": "AVX512F AVX512CD AVX512_KNL AVX512_KNM AVX512_SKX AVX512_CLX "
+                                             "AVX512_CNL AVX512_ICL"}
+FRESH = paths.CACHE / "theme_eval_fresh"
+
+
+def fresh_run(child_argv: list, folder: Path, env: dict) -> tuple:
+    """(report, wall seconds) of the evaluation in a fresh process whose caches start empty in `folder`: the
+    renders', and the extension's own (features, which live in the temp folder outside an installed copy)."""
+    (folder / "tmp").mkdir(parents=True)
+    env = {**env, "TMPDIR": str(folder / "tmp")}
+    command = [sys.executable, "-m", "dev.eval.theme", *child_argv, "--renders", str(folder / "renders"),
+               "--report", str(folder / "theme.json"), "--sheet", str(folder / "sheet.png")]
+    start = time.perf_counter()
+    subprocess.run(command, env={**os.environ, **env}, cwd=paths.ROOT, check=True, stdout=sys.stderr)
+    return json.loads((folder / "theme.json").read_text(encoding="utf-8")), round(time.perf_counter() - start, 1)
+
+
+def figures(report: dict) -> dict:
+    """What the evaluation measures, without its timings."""
+    return {"methods": report["methods"], "strengths": report["strengths"],
+            "seed_spread": report["seed_spread"]["methods"]}
+
+
+def largest_difference(a, b) -> float:
+    """The largest absolute difference between the numbers of two reports' figures of the same shape."""
+    if isinstance(a, dict):
+        return max((largest_difference(a[k], b.get(k)) for k in a), default=0.0)
+    if isinstance(a, list):
+        return max((largest_difference(x, y) for x, y in zip(a, b)), default=0.0)
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        return abs(float(a) - float(b))
+    return 0.0 if a == b else float("inf")
+
+
+def compare_runs(a: dict, b: dict) -> dict:
+    states = [[Path(r["path"]).stem for r in report["renders"]] for report in (a, b)]
+    same = sum(x["palette"] == y["palette"] for x, y in zip(a["renders"], b["renders"]))
+    return {"inputs_equal": a["inputs"] == b["inputs"],
+            "decisions_equal": states[0] == states[1],  # every written state (materials, indices, UVs), by its key
+            "figures_equal": figures(a) == figures(b),
+            "largest_figure_difference": round(largest_difference(figures(a), figures(b)), 4),
+            "renders_equal": f"{same} of {len(a['renders'])}"}
+
+
+def reproduce(child_argv: list, report_path: Path, sheet_path: Path) -> dict:
+    """The evaluation three times, each in a fresh process with an empty render cache: twice as this
+    machine computes (`reproducible`), once as another machine would (`other_machine`, OTHER_MACHINE).
+    Returns the first run's report with both comparisons."""
+    shutil.rmtree(FRESH, ignore_errors=True)
+    runs = [fresh_run(child_argv, FRESH / f"run{k}", env) for k, env in enumerate(({}, {}, OTHER_MACHINE))]
+    (first, first_s), (again, again_s), (other, other_s) = runs
+    first["reproducible"] = {"how": "two runs, each in a fresh process with an empty render cache",
+                             **compare_runs(first, again), "wall_s": [first_s, again_s]}
+    first["other_machine"] = {"how": "a third fresh run with another machine's float arithmetic (env)",
+                              "env": OTHER_MACHINE, **compare_runs(first, other), "wall_s": other_s}
+    shutil.copyfile(FRESH / "run0" / "sheet.png", sheet_path)
+    first["contact_sheet"] = str(sheet_path.relative_to(paths.ROOT)) if sheet_path.is_relative_to(paths.ROOT) \
+        else str(sheet_path)
+    files.write_json(report_path, first)
+    return first
 
 
 def theme_weight() -> float:
@@ -645,6 +720,7 @@ def write_sheet(sheet: dict, scenes, themes, path: Path) -> None:
 
 
 def main(argv=None) -> int:
+    global RENDERS
     parser = Parser(prog="python -m dev.eval.theme", description=__doc__.split("\n")[0])
     parser.add_argument("--themes", type=int, default=COOL + PASTEL + DARK + OTHER)
     parser.add_argument("--scenes", default=",".join(SCENES))
@@ -659,7 +735,22 @@ def main(argv=None) -> int:
                         help="core.theme_adapt.THEME_WEIGHT for this run (how much more E_C weighs at strength 1)")
     parser.add_argument("--report", type=Path, default=REPORT)
     parser.add_argument("--sheet", type=Path, default=SHEET)
+    parser.add_argument("--renders", type=Path, default=RENDERS, help="the render cache's folder")
+    parser.add_argument("--check-reproducible", action="store_true",
+                        help="run three times, in fresh processes with empty render caches, the third as another "
+                             "machine computes; report the first with `reproducible` and `other_machine`")
     args = parser.parse_args(argv)
+    if args.check_reproducible:
+        child = [a for a in (argv if argv is not None else sys.argv[1:]) if a != "--check-reproducible"]
+        for option in ("--report", "--sheet", "--renders"):
+            if option in child:
+                at = child.index(option)
+                del child[at:at + 2]
+        report = reproduce(child, args.report.resolve(), args.sheet.resolve())
+        for key in ("reproducible", "other_machine"):
+            print(f"{key}: {json.dumps({k: v for k, v in report[key].items() if k not in ('how', 'env')})}")
+        return 0
+    RENDERS = args.renders.resolve()
     themes = tuning_themes() if args.tuning else pick_themes()[:args.themes]
     if args.pick:
         themes = [themes[int(i)] for i in args.pick.split(",") if i]

@@ -124,7 +124,7 @@ def run(themes) -> dict:
             for step in STEPS:
                 pal = render_replaced(step_slots(step, written, theme), made, RENDERS / step / scene / f"{t}.png")
                 rows[step].append(eval_theme.theme_distance(theme, pal))
-        files.write_json(eval_theme.CACHE_FILE, cache)
+        eval_theme.save_cache(cache)
         for step, values in rows.items():
             own[step] += values
         per_scene[scene] = {step: round(float(np.mean(v)), 2) for step, v in rows.items()}
