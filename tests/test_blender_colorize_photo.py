@@ -48,6 +48,38 @@ def test_a_product_photo_colorizes_the_armchair_and_says_how_sure_the_match_is(a
     assert armchair.fcol.colorized_by == ""
 
 
+# How far (CIELAB) a part's written colour may lie from the median colour of the photo pixels under it.
+PHOTO_COLOUR_DELTA_E = 10.0
+
+
+@pytest.mark.skipif(not PHOTO.is_file(), reason="the research photos are not beside the repository")
+def test_each_part_takes_the_colour_the_photo_shows_under_it(armchair):
+    """The dark frame and the rust arms of the photographed chair, each on its own part: a swap of the two
+    parts' colours lies far outside the distance allowed."""
+    from dev.eval.theme import written_slots
+    from furniture_colorizer.bridge import images, label_views, library, segment
+    from furniture_colorizer.core.palette import srgb_to_lab
+
+    assert bpy.ops.fcol.colorize_from_photo(filepath=str(PHOTO)) == {"FINISHED"}
+    # The same reading the operator made (seeded), for the photo pixels each role covers in the aligned view.
+    photo = label_views.read_photo(armchair, "armchair", images.read_pixels(PHOTO), confirm=True)
+    roles = list(segment.segment_object(armchair, "armchair")[0].roles)
+    written = written_slots(armchair, library.get_library())
+    photo_lab, written_lab = [], []
+    for s, slot in enumerate(armchair.fcol.slots):
+        under = np.zeros(photo.segmentation.image.shape[:2], bool)
+        for role in slot.roles.split("+"):
+            under |= photo.reading.role_masks[roles.index(role)]
+        assert under.sum() >= 100, f"{slot.roles}: too few photo pixels to say what colour it is"
+        photo_lab.append(srgb_to_lab(np.median(photo.segmentation.image[under], axis=0)))
+        written_lab.append(srgb_to_lab(written[s][4]))
+    distance = np.linalg.norm(np.array(written_lab)[:, None] - np.array(photo_lab)[None], axis=-1)
+    assert len(distance) >= 2
+    assert np.all(np.diag(distance) <= PHOTO_COLOUR_DELTA_E), distance  # each part: the photo's colour
+    off_diagonal = distance[~np.eye(len(distance), dtype=bool)]
+    assert np.all(off_diagonal > 2 * PHOTO_COLOUR_DELTA_E), distance  # and not another part's
+
+
 def test_a_photo_with_nothing_in_it_changes_nothing(armchair, tmp_path):
     from PIL import Image
 
