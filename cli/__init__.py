@@ -4,6 +4,7 @@
     blender -b -c fcol_recommend ARGS    recommend schemes for a scene from a theme
     blender -b -c fcol_batch ARGS        many scenes, resumable, one JSON line per scene and scheme
     blender -b -c fcol_segment ARGS      segment an OBJ model into its parts (no Blender needed)
+    blender -b -c fcol_list [WHAT]       list the preset themes, image objects, scene records, categories
 
 Blender wants command ids that are Python identifiers, hence the underscore.
 From a git checkout: `python cli/run.py fcol_batch ARGS` with the bpy module,
@@ -16,15 +17,17 @@ follow the id; each returns the exit status.
 import importlib
 
 
-def _command(module_name: str):
+def _command(module_name: str, name: str = ""):
     def handler(argv) -> int:
         return importlib.import_module(f"{__name__}.{module_name}").main(list(argv))
 
-    handler.__name__ = f"fcol_{module_name}"
+    handler.__name__ = f"fcol_{name or module_name}"
     return handler
 
 
 HANDLERS = {f"fcol_{name}": _command(name) for name in ("colorize", "recommend", "batch", "segment")}
+# The module is not cli/list.py: a submodule named `list` would hide the builtin in this package.
+HANDLERS["fcol_list"] = _command("listing", "list")
 
 _handles = []
 

@@ -17,7 +17,7 @@ SOFA = ROOT / "samples" / "room" / "models" / "sofa2" / "sofa2.obj"
 WARDROBE_DIR = ROOT / "samples" / "scenes" / "models" / "wardrobeWithSlidingDoors"
 WARDROBE_IMAGE = "render-sh3d-blendswap-cc0-wardrobeWithSlidingDoors-v0"
 BEDROOM = ROOT / "samples" / "scenes" / "bedroom" / "scene.json"
-COMMANDS = {"fcol_colorize", "fcol_recommend", "fcol_batch", "fcol_segment"}
+COMMANDS = {"fcol_colorize", "fcol_recommend", "fcol_batch", "fcol_segment", "fcol_list"}
 
 pytestmark = pytest.mark.blender
 
