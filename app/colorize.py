@@ -91,6 +91,16 @@ def by_image(objects, image_object_id: str, options: Options) -> Result:
                    timings, image_object=image_object.id)
 
 
+def _and_list(words) -> str:
+    words = list(words)
+    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " and " + words[-1]
+
+
+def fit_is_good(aligned: dict) -> bool:
+    """Whether a photo reading's outline fit can be trusted: IoU at the threshold and the object inside the photo."""
+    return aligned["iou"] >= silhouette.MIN_IOU and not aligned["touches_edges"]
+
+
 def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = False, mask_path=None) -> Result:
     """Colorize the selected furniture after a photo of a piece of furniture.
 
@@ -112,6 +122,8 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
                              + ("; " + "; ".join(n.text for n in refused) if refused else ""))
     try:
         pixels = images.read_pixels(path)
+        if box is not None:
+            photo_parts.check_box(box, pixels.shape)
         found = photo_parts.segment_object(pixels, box=box, seed=options.seed)
     except ColorizerError as exc:
         raise ColorizerError(f"{path.name}: {exc}") from None
@@ -133,8 +145,16 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
         aligned[obj.name] = reading.data()
         if reading.reading.iou < silhouette.MIN_IOU:
             notices.append(Notice(result.LOW_CONFIDENCE, f"{obj.name}'s outline fits the photo's object poorly "
-                                                         f"(IoU {reading.reading.iou:.2f}), used as confirmed",
+                                                         f"(IoU {reading.reading.iou:.2f}, under "
+                                                         f"{silhouette.MIN_IOU:.2f}), used as confirmed",
                                   (obj.name,)))
+        edges = aligned[obj.name]["touches_edges"]
+        if edges:
+            notices.append(Notice(result.TOUCHES_EDGE, (
+                f"the object found in {path.name} runs along the photo's {_and_list(edges)} edge"
+                f"{'s' if len(edges) > 1 else ''}: the photo may show a room or several pieces of furniture, or "
+                f"the object cut off, so {obj.name}'s outline fit (IoU {reading.reading.iou:.2f}) says little; "
+                "give a box around the object"), (obj.name,)))
         if mask_path is not None:
             target = Path(mask_path)
             if len(targets) > 1:
@@ -142,12 +162,21 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
             aligned[obj.name]["mask"] = str(reading.write_mask(target))
     if not pairs:
         raise ColorizerError(f"{path.name}: " + "; ".join(n.text for n in unfit))
+    pieces = photo_parts.separate_pieces(found.mask)
+    if box is None and pieces > 1:
+        notices.append(Notice(result.SEVERAL_PIECES, (
+            f"the object found in {path.name} is in {pieces} separate pieces: if the photo shows several pieces "
+            "of furniture, give a box around the one to follow")))
     timings = {"plan": time.perf_counter() - start}
     plans = [p for _, p in pairs]
-    fits = ", ".join(f"{name} IoU {data['iou']:.2f}" for name, data in aligned.items())
-    message = f"Colorized after {path.name} (the best view's outline fits: {fits})"
+    for data in aligned.values():
+        data["fit_good"] = fit_is_good(data)
+    fits = ", ".join(f"{name} IoU {data['iou']:.2f}" + ("" if data["fit_good"] else ", not a sure fit")
+                     for name, data in aligned.items())
+    message = f"Colorized after {path.name} (the best view's outline fit: {fits})"
     done = _finish("colorize_from_photo", message, pairs, plan_notices(plans) + notices + unfit + refused + skipped,
-                   timings, photo=str(path), aligned=aligned)
+                   timings, photo=str(path), aligned=aligned, box=list(box) if box else None, confirmed=confirm,
+                   pieces=pieces)
     for obj, _ in pairs:  # what the panel shows as the photo's confidence: how well the outline fits
         obj.fcol.photo_match_confidence = min(max(aligned[obj.name]["iou"], 0.0), 1.0)
     return done

@@ -14,12 +14,15 @@ NOT_A_NODE = "not_a_node"               # recommend: an object without image obj
 SAMPLER_CAP = "sampler_cap"             # recommend stopped at a cap before the energy was stable
 ALL_LOCKED = "all_locked"               # recommend: every object locked
 LOW_CONFIDENCE = "low_confidence"       # a photo match the matcher is unsure of
+TOUCHES_EDGE = "touches_edge"           # a photo's object mask runs along the photo's edge: the fit says little
+SEVERAL_PIECES = "several_pieces"       # a photo's object mask is in separate pieces and no box was given
 CANCELLED = "cancelled"                 # the user stopped a long action; the best so far was kept
 
 KEPT_BY_USER = "kept_by_user"           # guess categories: a category set by hand was kept
 NO_CATEGORY = "no_category"             # guess categories: nothing plausible found
 
-WARNINGS = {KEPT_BY_USER, NO_CATEGORY, FALLBACK, FLAT_COLOR, SKIPPED, NO_COUNTERPART, SAMPLER_CAP, ALL_LOCKED, LOW_CONFIDENCE, CANCELLED}
+WARNINGS = {KEPT_BY_USER, NO_CATEGORY, FALLBACK, FLAT_COLOR, SKIPPED, NO_COUNTERPART, SAMPLER_CAP, ALL_LOCKED, LOW_CONFIDENCE,
+            CANCELLED, TOUCHES_EDGE, SEVERAL_PIECES}
 
 
 @dataclass(frozen=True)

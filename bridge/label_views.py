@@ -28,7 +28,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..core import silhouette
+from ..core import photo_parts, silhouette
 
 SIZE = 96  # pixels of the square label renders: enough for a silhouette's IoU, cheap to render
 FILL = 0.92  # share of the frame the projected bounding box may fill
@@ -205,7 +205,9 @@ class PhotoReading:
 
     def data(self) -> dict:
         """Plain data for a Result or a report: view, IoU, role pixels, which roles were read."""
+        seg = self.segmentation
         return {**self.reading.data(), "roles": dict(self.how),
+                "touches_edges": list(photo_parts.edges_touched(self.reading.mask, seg.source_box, seg.source_shape)),
                 "label_views": {"views": len(silhouette.CANDIDATE_VIEWS), "size": SIZE},
                 "seconds": {k: round(v, 3) for k, v in self.seconds.items()}}
 
@@ -224,7 +226,7 @@ def read_photo(obj, category: str, pixels, *, box=None, seed: int = 0, classifie
     `library`, a role whose natural material cannot come in the colour read
     is planned as paint (silhouette.reachable_material).
     """
-    from ..core import photo_match, photo_parts
+    from ..core import photo_match
     from . import segment
 
     times = {}

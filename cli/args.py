@@ -64,6 +64,14 @@ positive = whole_number(1)
 non_negative = whole_number(0)
 
 
+def box_corners(box) -> tuple | None:
+    """(x0, y0, x1, y1), what the app takes, of a command line's X Y W H box (None stays None)."""
+    if not box:
+        return None
+    x, y, w, h = box
+    return x, y, x + w, y + h
+
+
 def add_render_options(parser, *, resolution=(320, 320)) -> None:
     parser.add_argument("--engine", choices=("CYCLES", "EEVEE"), default="CYCLES")
     parser.add_argument("--resolution", type=positive, nargs=2, default=tuple(resolution), metavar=("W", "H"))

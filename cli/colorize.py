@@ -5,6 +5,7 @@
 
     ARGS: (--model X.obj|.glb|.gltf|.fbx --category C [--unit U] [--up y|z] | --blend F.blend | --room scene.json)
           (--image-object ID | --photo P.jpg | --scene-record ID) [--category C]
+          [--confirm] [--box X Y W H]
           [--render out.png [--before]] [--save out.blend] [--seed N] [--random] [--color-space lab|rgb] [--json]
 
 --model imports one model file (OBJ, glTF or FBX, its material slots kept) as
@@ -16,6 +17,10 @@ objects of category C (the panel's, or the "fcol_category" property), or for
 are the app's (colorize by image, from photo, scene by example); --json
 prints its result (per object and part the reference palette, the chosen
 swatch, its distance and the alternatives) with the scene and output paths.
+With --photo, --box X Y W H says where the object is (pixels of the photo,
+from its top left corner), and --confirm (or --use-anyway) colorizes even
+when the model's outline fits the photo's object under the threshold, as the
+panel's Use Anyway does; the result then says so.
 Exit status: 0 done, 2 a request that cannot be served (one "error:" line).
 """
 
@@ -39,6 +44,10 @@ def parser():
     reference.add_argument("--photo", type=Path)
     reference.add_argument("--scene-record")
     p.add_argument("--category", type=cli_args.furniture_category)
+    p.add_argument("--confirm", "--use-anyway", action="store_true",
+                   help="with --photo, colorize even when the outline fits the photo's object poorly")
+    p.add_argument("--box", type=cli_args.non_negative, nargs=4, metavar=("X", "Y", "W", "H"),
+                   help="with --photo, where the object is: left, top, width and height in the photo's pixels")
     p.add_argument("--unit", choices=("cm", "m", "mm", "inch"), help="the model file's unit (default: guessed)")
     p.add_argument("--up", choices=("y", "z"), help="the model file's up axis (default: guessed)")
     p.add_argument("--render", type=Path)
@@ -59,6 +68,10 @@ def parse(argv):
         p.error("--image-object and --photo need --category")
     if args.before and not args.render:
         p.error("--before needs --render")
+    if (args.confirm or args.box) and not args.photo:
+        p.error(f"{'--confirm' if args.confirm else '--box'} needs --photo")
+    if args.box and not all(args.box[2:]):
+        p.error("--box: the width and height must be at least 1")
     return args
 
 
@@ -104,7 +117,8 @@ def run(args) -> dict:
     if args.image_object:
         result = colorize.by_image(objects, args.image_object, options)
     elif args.photo:
-        result = colorize.from_photo(objects, args.photo, options)
+        result = colorize.from_photo(objects, args.photo, options, box=cli_args.box_corners(args.box),
+                                     confirm=args.confirm)
     else:
         result = colorize.scene_by_example(objects, args.scene_record, options)
     if args.save:

@@ -70,6 +70,15 @@ MIN_LARGEST = 0.6         # the largest connected piece holds this share of the 
 UNIFORM_STD = 2.0         # RMS ΔE around the mean colour below this: a blank image, nothing to find
 SPECK = 0.01              # pieces under this share of the mask are noise, dropped
 
+# --- what the mask says about the photo ----------------------------------------------
+# A mask that runs along the photo's own edge holds more than one piece of furniture (a room render
+# read as a sofa: the floor and walls reach every side) or a piece cut off by the frame. Either way the
+# model's outline, aligned to the mask's box and refined with it, can fit it well (IoU 0.96 for the
+# living room's render against the sample sofa), so a good IoU says little. Measured on the refined
+# masks of sample photos (sofa2 model): product shots 0 to 0.03 of a side, room renders 0.89 to 0.91.
+EDGE_SHARE = 0.05         # the mask covers more than this share of a side of the photo: it touches it
+PIECE_SHARE = 0.15        # a separate piece of the mask holding at least this share of it counts as one
+
 # --- parts -------------------------------------------------------------------------
 MAX_PARTS = 4
 SAMPLE = 2000             # pixels K-means and the silhouette work on
@@ -514,6 +523,41 @@ def segment_object(image, *, mask=None, box=None, seed: int = 0, max_parts: int 
         raise PhotoObjectError(*problem, image=crop, mask=sub)
     labels, scores = find_parts(crop, sub, max_parts=max_parts, seed=seed)
     return Segmentation(crop, sub, labels, (x0, y0, x1, y1), (H, W), method, scores)
+
+
+def check_box(box: tuple, shape: tuple) -> None:
+    """Raise PhotoObjectError unless `box` (x0, y0, x1, y1) has a positive size and lies inside a (H, W) image."""
+    H, W = shape[:2]
+    x0, y0, x1, y1 = box
+    if x1 <= x0 or y1 <= y0:
+        raise PhotoObjectError("bad_box", f"the box from ({x0}, {y0}) to ({x1}, {y1}) has no size")
+    if x0 < 0 or y0 < 0 or x1 > W or y1 > H:
+        raise PhotoObjectError("bad_box", f"the box from ({x0}, {y0}) to ({x1}, {y1}) reaches outside the "
+                                          f"{W}x{H} photo")
+
+
+def edges_touched(mask: np.ndarray, source_box: tuple, source_shape: tuple, share: float = EDGE_SHARE) -> tuple:
+    """The sides of the photo ("top", "bottom", "left", "right") the object's mask runs along.
+
+    `mask` is at working size over the crop `source_box` of a `source_shape`
+    image; a crop side inside the photo (a box the user drew) is never the
+    photo's edge.
+    """
+    mask = np.asarray(mask, dtype=bool)
+    H, W = source_shape[:2]
+    x0, y0, x1, y1 = source_box
+    sides = (("top", y0 == 0, mask[0]), ("bottom", y1 == H, mask[-1]),
+             ("left", x0 == 0, mask[:, 0]), ("right", x1 == W, mask[:, -1]))
+    return tuple(name for name, on_edge, line in sides if on_edge and line.mean() > share)
+
+
+def separate_pieces(mask: np.ndarray, share: float = PIECE_SHARE) -> int:
+    """How many separate pieces of the mask hold at least `share` of it each."""
+    labels, count = ndimage.label(np.asarray(mask, dtype=bool), structure=np.ones((3, 3)))
+    if not count:
+        return 0
+    sizes = np.bincount(labels.ravel())[1:]
+    return int(np.count_nonzero(sizes >= share * sizes.sum()))
 
 
 def with_mask(seg: Segmentation, mask: np.ndarray, *, seed: int = 0, max_parts: int = MAX_PARTS) -> Segmentation:

@@ -288,7 +288,8 @@ def check_confidence(reading: RoleReading, min_iou: float = MIN_IOU) -> None:
         raise AlignmentError(
             "low_iou", f"the photo's object matches the model's outline poorly (best view IoU {reading.iou:.2f}, "
                        f"at least {min_iou:.2f} expected): the photo may show another kind of furniture, or the "
-                       "object was not found; confirm to use it anyway", reading.iou)
+                       "object was not found; confirm to use it anyway (the panel's Use Anyway, "
+                       "the command line's --confirm)", reading.iou)
     if not reading.palettes:
         raise AlignmentError("no_role_pixels", "no role of the model shows enough pixels in the aligned view",
                              reading.iou)

@@ -345,3 +345,33 @@ def test_a_refined_mask_finds_the_parts_again_inside_it_in_the_same_crop():
     assert refined.method.endswith("refined")
     with pytest.raises(pp.PhotoObjectError):
         pp.with_mask(first, refined_mask[1:], seed=0)
+
+
+def test_a_box_outside_the_photo_or_of_no_size_is_refused_with_a_clear_message():
+    pp.check_box((10, 20, 110, 220), (300, 200))  # 100 x 200 inside a 200 x 300 photo
+    with pytest.raises(pp.PhotoObjectError, match=r"from \(150, 20\) to \(250, 220\) reaches outside the 200x300"):
+        pp.check_box((150, 20, 250, 220), (300, 200, 3))
+    with pytest.raises(pp.PhotoObjectError, match="has no size"):
+        pp.check_box((10, 20, 10, 220), (300, 200))
+
+
+def test_a_mask_along_the_photos_edge_touches_it_and_a_drawn_box_is_no_edge():
+    mask = np.zeros((60, 80), bool)
+    mask[20:40, 30:50] = True  # well inside
+    assert pp.edges_touched(mask, (0, 0, 80, 60), (60, 80)) == ()
+    mask[25:35, 0:30] = True   # a floor strip reaching the left side: 10 of 60 rows
+    assert pp.edges_touched(mask, (0, 0, 80, 60), (60, 80)) == ("left",)
+    # the same mask in a crop whose left side is inside the photo: the object only fills the box there
+    assert pp.edges_touched(mask, (40, 0, 120, 60), (60, 200)) == ()
+    mask[25:28, 50:80] = True  # 3 of 60 rows reach the right side: under EDGE_SHARE, a stray row of pixels
+    assert pp.edges_touched(mask, (0, 0, 80, 60), (60, 80)) == ("left",)
+
+
+def test_separate_pieces_count_only_pieces_of_a_real_share():
+    mask = np.zeros((60, 80), bool)
+    mask[10:50, 5:35] = True
+    assert pp.separate_pieces(mask) == 1
+    mask[10:50, 45:70] = True
+    mask[55:57, 75:77] = True  # a speck
+    assert pp.separate_pieces(mask) == 2
+    assert pp.separate_pieces(np.zeros((5, 5), bool)) == 0
