@@ -163,7 +163,9 @@ def render_label_views(vertices, triangles, tri_role, n_roles: int, views=silhou
             scene.render.filepath = str(path)
             for i, (azimuth, elevation, fov) in enumerate(views):
                 place_camera(camera, drawn, azimuth, elevation, fov)
-                bpy.ops.render.render(write_still=True, scene=scene.name)
+                # saved after the render rather than by it: Blender then prints no "Saved:" line per view
+                bpy.ops.render.render(write_still=False, scene=scene.name)
+                bpy.data.images["Render Result"].save_render(str(path), scene=scene)
                 out[i] = silhouette.decode_labels(_read_png(path), n_roles)
         return out
     finally:

@@ -17,11 +17,14 @@ def _engine_id(engine: str) -> str:
     return engine
 
 
-def render_still(path, *, engine: str = "CYCLES", resolution=(480, 320), samples: int = 16) -> Path:
+def render_still(path, *, engine: str = "CYCLES", resolution=(480, 320), samples: int = 16,
+                 quiet: bool = False) -> Path:
     """Render the scene camera to a PNG at ``path`` and return its absolute path.
 
     Tuned for speed over quality: few samples and bounces on the CPU, with
-    denoising to hide the noise that leaves.
+    denoising to hide the noise that leaves. `quiet`: the render result is
+    saved afterwards, so Blender prints no "Saved: <path>" line (a temporary
+    path means nothing to whoever reads the log).
     """
     scene = bpy.context.scene
     if scene.camera is None:
@@ -47,7 +50,11 @@ def render_still(path, *, engine: str = "CYCLES", resolution=(480, 320), samples
     else:
         scene.eevee.taa_render_samples = samples
 
-    bpy.ops.render.render(write_still=True)
+    if quiet:
+        bpy.ops.render.render(write_still=False)
+        bpy.data.images["Render Result"].save_render(str(path))
+    else:
+        bpy.ops.render.render(write_still=True)
     return path
 
 

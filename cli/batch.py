@@ -5,22 +5,28 @@
 
 INPUT: a folder (every *.blend and scene.json below it), a glob, a .blend or
 scene.json, or a .jsonl job list, one JSON object per line with any of
-"scene", "mode", "theme", "record", "photo", "seed", "samples", "randomize",
-"color_space" (missing ones take the command line's values; a line that is
-broken or holds a bad value is a failed job naming its line).
+"scene", "mode", "theme", "record", "photo", "box", "confirm", "seed", "samples",
+"randomize", "color_space" (missing ones take the command line's values; a
+line that is broken or holds a bad value is a failed job naming its line).
 
 Modes, each one app action: recommend (--theme: five hex codes or a preset
 id; --samples K writes the top K schemes), example (--record: a scene record
-id), photo (--photo: every categorised object after the photo's object).
+id), photo (--photo: every categorised object after the photo's object; --box X Y
+W H or "box": [X, Y, W, H] says where it is in the photo, and --confirm or
+"confirm": true colorizes under the outline-fit threshold, as fcol_colorize's).
 --seed, --random and --color-space are the actions' options.
 
 Per scene and scheme it writes DIR/<scene>-<mode>-<key>.blend (and .png with
---render), each under a temporary name then renamed, and one line of
-DIR/results.jsonl. A rerun skips every key with an "ok" line; a key is
-recorded "ok" at most once, whatever runs at the same time. --jobs N runs N
-worker processes, which end when this process ends, however it ends.
+--render), each written in a temporary folder then moved, and one line of
+DIR/results.jsonl. A rerun skips every key with an "ok" line (with --render,
+one with a render: a key done without one is done again, with its render); a
+key is recorded "ok" at most once (and once more with its render), whatever
+runs at the same time. --jobs N runs N worker processes, which end when this
+process ends, however it ends. Every run ends with one summary line on stderr
+(done, skipped as already done, failed, rendered); --json prints the summary
+as JSON on stdout too.
 Exit status: 0 every job ok, 1 some failed, 2 bad arguments or an unusable
-output folder. --json prints a summary as JSON on stdout.
+output folder.
 """
 
 from __future__ import annotations
@@ -57,6 +63,10 @@ def parser():
     p.add_argument("--theme", help="five hex codes or a preset id (recommend)")
     p.add_argument("--record", help="a scene record id (example)")
     p.add_argument("--photo", help="a photo (photo)")
+    p.add_argument("--box", type=cli_args.non_negative, nargs=4, metavar=("X", "Y", "W", "H"),
+                   help="photo: where the object is in the photo, in its pixels")
+    p.add_argument("--confirm", "--use-anyway", action="store_true",
+                   help="photo: colorize even when the outline fits the photo's object poorly")
     p.add_argument("--seed", type=cli_args.non_negative, default=0)
     p.add_argument("--samples", type=cli_args.positive, default=1, help="recommend: write the top K schemes")
     add_theme_strength(p)
@@ -74,7 +84,7 @@ def parser():
 
 def defaults(args) -> dict:
     return {"mode": args.mode, "theme": args.theme, "record": args.record, "photo": args.photo,
-            "seed": args.seed, "samples": args.samples, "randomize": args.random, "color_space": args.color_space,
+            "box": args.box, "confirm": args.confirm, "seed": args.seed, "samples": args.samples, "randomize": args.random, "color_space": args.color_space,
             "theme_strength": args.theme_strength}
 
 
@@ -121,28 +131,38 @@ def summary_of(result) -> dict:
     return out
 
 
+def written_then_moved(target: Path, write) -> Path:
+    """`write(path)` in a fresh hidden folder beside `target`, then moved to `target`: no half file is ever
+    seen under its name, and what Blender prints about the file names the file, not a temporary name."""
+    folder = Path(tempfile.mkdtemp(dir=target.parent, prefix=".partial-"))
+    try:
+        write(folder / target.name)
+        os.replace(folder / target.name, target)
+    finally:
+        for left in folder.iterdir():
+            left.unlink()
+        folder.rmdir()
+    return target
+
+
 def save_outputs(args, stem: str, objects) -> tuple[dict, dict]:
-    """The .blend (and the render), each written under a temporary name and renamed."""
+    """The .blend (and the render), each written in a temporary folder and moved."""
     import bpy
 
     from ..bridge import render
 
     outputs, timings = {}, {}
     start = time.perf_counter()
-    target, tmp = args.out / f"{stem}.blend", args.out / f".{stem}.tmp{os.getpid()}.blend"
-    bpy.ops.wm.save_as_mainfile(filepath=str(tmp.resolve()), copy=True)
-    os.replace(tmp, target)
+    outputs["blend"] = str(written_then_moved(args.out / f"{stem}.blend", lambda path: bpy.ops.wm.save_as_mainfile(
+        filepath=str(path.resolve()), copy=True)))
     timings["save"] = round(time.perf_counter() - start, 3)
-    outputs["blend"] = str(target)
     if args.render:
         start = time.perf_counter()
         if bpy.context.scene.camera is None:
             render.frame_objects(objects)
-        image, tmp = args.out / f"{stem}.png", args.out / f".{stem}.tmp{os.getpid()}.png"
-        render.render_still(tmp, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples)
-        os.replace(tmp, image)
+        outputs["render"] = str(written_then_moved(args.out / f"{stem}.png", lambda path: render.render_still(
+            path, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples, quiet=True)))
         timings["render"] = round(time.perf_counter() - start, 3)
-        outputs["render"] = str(image)
     return outputs, timings
 
 
@@ -159,7 +179,8 @@ def run_job(args, job, todo) -> list:
     from ..core.errors import ColorizerError
     from . import scene
 
-    base = {k: job.get(k) for k in ("scene", "mode", "theme", "record", "photo", "seed", "randomize", "color_space")}
+    base = {k: job.get(k) for k in ("scene", "mode", "theme", "record", "photo", "box", "confirm", "seed", "randomize",
+                                    "color_space")}
     if job.get("line") is not None:
         base["job_line"] = job["line"]
     if job.get("error"):
@@ -195,7 +216,8 @@ def run_job(args, job, todo) -> list:
         if job["mode"] == "example":
             result = colorize.scene_by_example(objects, job["record"], options)
         else:
-            result = colorize.from_photo(objects, job["photo"], options)
+            result = colorize.from_photo(objects, job["photo"], options, box=cli_args.box_corners(job.get("box")),
+                                         confirm=bool(job.get("confirm")))
         entry = {**base, "scheme": 0, "key": job["keys"][0]}
         return [finish(args, entry, result, objects, f"{stem}-{entry['key']}", timings, start)]
     except (JobError, ColorizerError) as exc:
@@ -219,18 +241,35 @@ def finish(args, entry, result, objects, stem, timings, start, **more) -> dict:
 
 # --- the batch -------------------------------------------------------------------------------------
 
+def job_label(job) -> str:
+    """The job as the user gave it: its scene and mode, or where its broken line is."""
+    if job.get("scene"):
+        return f"{job['scene']} {job.get('mode')}"
+    return f"{Path(job.get('source') or 'job list').name} line {job.get('line')}"
+
+
+def done_keys(args, results) -> set:
+    """The keys a run need not do again: done, and rendered when --render asks for a render."""
+    return results.ok_keys(rendered=args.render)
+
+
 def run_worker(args, jobs, label="") -> bool:
     """Run the jobs not done yet in this process; True when every one is ok."""
     results = ResultsFile(args.out)
-    done = results.ok_keys()
+    done = done_keys(args, results)
     pending = [(job, [i for i, k in enumerate(job["keys"]) if k not in done]) for job in jobs]
     pending = [(job, todo) for job, todo in pending if todo]
     if len(jobs) - len(pending):
         print(f"[batch{label}] {len(jobs) - len(pending)} of {len(jobs)} jobs already done: skipped",
               file=sys.stderr, flush=True)
-    all_ok, begin = True, time.perf_counter()
+    unrendered = results.ok_keys()
+    redo = sum(any(job["keys"][i] in unrendered for i in todo) for job, todo in pending)
+    if redo:
+        print(f"[batch{label}] {redo} job(s) done before without a render: done again, with the render",
+              file=sys.stderr, flush=True)
+    all_ok, begin, worked = True, time.perf_counter(), 0
     for n, (job, todo) in enumerate(pending, 1):
-        done = results.ok_keys()  # another process may have done some since
+        done = done_keys(args, results)  # another process may have done some since
         todo = [i for i in todo if job["keys"][i] not in done]
         status = "done elsewhere"
         if todo:
@@ -242,10 +281,12 @@ def run_worker(args, jobs, label="") -> bool:
                 results.append(record)
                 all_ok &= record["status"] == "ok"
                 status = record["status"] + ("" if record["status"] == "ok" else f": {record.get('error')}")
+            worked += any(r["status"] == "ok" for r in records)
         elapsed = time.perf_counter() - begin
-        rate = n / elapsed * 60 if elapsed > 0 else 0.0
-        print(f"[batch{label}] {n}/{len(pending)} {job.get('scene')} {job.get('mode')}: {status} | "
-              f"{rate:.1f} scenes/min, ~{(len(pending) - n) * elapsed / n:.0f} s left", file=sys.stderr, flush=True)
+        # The rate counts the scenes this run colorized: failed lines and skips take no time and say nothing.
+        pace = (f" | {worked / elapsed * 60:.1f} scenes/min, ~{(len(pending) - n) * elapsed / n:.0f} s left"
+                if worked and elapsed > 0 else "")
+        print(f"[batch{label}] {n}/{len(pending)} {job_label(job)}: {status}{pace}", file=sys.stderr, flush=True)
     return all_ok
 
 
@@ -287,22 +328,39 @@ def run_parallel(args, jobs) -> bool:
     crashed = [c for c in codes if c not in (0, 1)]
     if crashed:
         error(f"{len(crashed)} worker(s) crashed (exit {crashed})")
-    ok = ResultsFile(args.out).ok_keys()
+    ok = done_keys(args, ResultsFile(args.out))
     return not crashed and all(k in ok for job in jobs for k in job["keys"])
 
 
-def summary(args, jobs, ok_before, seconds) -> dict:
-    ok = ResultsFile(args.out).ok_keys()
+def summary(args, jobs, ok_before: set, rendered_before: set, seconds) -> dict:
+    """What the run did, by scheme key, from the keys done (and rendered) before it and the results file now."""
+    now = ResultsFile(args.out)
     keys = {k for job in jobs for k in job["keys"]}  # a job listed twice is one job
-    return {"jobs": len(jobs), "schemes": len(keys), "skipped": sum(k in ok_before for k in keys),
-            "done": sum(k in ok and k not in ok_before for k in keys), "failed": sum(k not in ok for k in keys),
-            "results": str(ResultsFile(args.out).path), "seconds": round(seconds, 2)}
+    wanted_before, wanted = (rendered_before if args.render else ok_before), done_keys(args, now)
+    new = (wanted - wanted_before) & keys
+    rendered = (now.ok_keys(rendered=True) - rendered_before) & keys
+    scenes = sum(any(k in new for k in job["keys"]) for job in jobs)
+    return {"jobs": len(jobs), "schemes": len(keys), "skipped": len(keys & wanted_before), "done": len(new),
+            "redone_for_render": len(new & ok_before), "failed": len(keys - wanted), "rendered": len(rendered),
+            "results": str(now.path), "seconds": round(seconds, 2),
+            "scenes_per_min": round(scenes / seconds * 60, 1) if scenes and seconds > 0 else None}
+
+
+def summary_line(out: dict) -> str:
+    redone = f" ({out['redone_for_render']} done before without a render)" if out["redone_for_render"] else ""
+    pace = f", {out['scenes_per_min']} scenes/min" if out["scenes_per_min"] else ""
+    return (f"[batch] {out['schemes']} scheme(s) of {out['jobs']} job(s): done {out['done']}{redone}, "
+            f"skipped {out['skipped']} as already done, failed {out['failed']}, rendered {out['rendered']} "
+            f"in {out['seconds']} s{pace}; results in {out['results']}")
 
 
 def main(argv) -> int:
     """The command: argv is what follows `fcol_batch` on the command line."""
     try:
-        args = parser().parse_args(argv)
+        p = parser()
+        args = p.parse_args(argv)
+        if args.box and not all(args.box[2:]):
+            p.error("--box: the width and height must be at least 1")
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else cli_args.REFUSED
     args.out = args.out.resolve()
@@ -322,8 +380,11 @@ def main(argv) -> int:
         error("no scenes found in the inputs")
         return cli_args.REFUSED
     begin = time.perf_counter()
-    ok_before = ResultsFile(args.out).ok_keys()
+    before = ResultsFile(args.out)
+    ok_before, rendered_before = before.ok_keys(), before.ok_keys(rendered=True)
     ok = run_parallel(args, jobs) if args.jobs > 1 else run_worker(args, jobs)
+    out = summary(args, jobs, ok_before, rendered_before, time.perf_counter() - begin)
+    print(summary_line(out), file=sys.stderr, flush=True)
     if args.json:
-        print_json(summary(args, jobs, ok_before, time.perf_counter() - begin))
+        print_json(out)
     return cli_args.OK if ok else cli_args.FAILED

@@ -1,7 +1,8 @@
 """The batch's jobs: expanded from folders, globs, scene files and JSONL job lists, each checked, each keyed.
 
-A job is a dict: scene, mode, theme, record, photo, seed, samples, randomize,
-color_space (a job list's line overrides the command line's values), plus
+A job is a dict: scene, mode, theme, record, photo, box, confirm, seed,
+samples, randomize, color_space (a job list's line overrides the command
+line's values), plus
 keys, one per scheme it will write, and "error" when it cannot be run (a
 broken line, a negative samples count, a seed that is not a number ...): such
 a job is recorded as failed with that message, never skipped as done.
@@ -17,8 +18,8 @@ from pathlib import Path
 from ..core.errors import ColorizerError
 
 MODES = ("recommend", "example", "photo")
-FIELDS = ("scene", "mode", "theme", "record", "photo", "seed", "samples", "randomize", "color_space",
-          "theme_strength")
+FIELDS = ("scene", "mode", "theme", "record", "photo", "box", "confirm", "seed", "samples", "randomize",
+          "color_space", "theme_strength")
 DEFAULT_SPACE = "lab"
 
 
@@ -37,6 +38,11 @@ def job_key(job: dict, scheme: int) -> str:
         params["color_space"] = job["color_space"]
     if job.get("mode") == "recommend" and job.get("theme_strength", _default_strength()) != _default_strength():
         params["theme_strength"] = job["theme_strength"]
+    if job.get("mode") == "photo":  # where the object is, and a fit taken as confirmed, change the result
+        if job.get("box") is not None:
+            params["box"] = job["box"]
+        if job.get("confirm"):
+            params["confirm"] = True
     if job.get("error"):
         params["line"] = [job.get("source"), job.get("line")]
     text = json.dumps([scene, params, scheme], sort_keys=True, default=str)
@@ -67,6 +73,12 @@ def problem(job: dict) -> str | None:
         return f"samples must be a whole number of at least 1, got {job.get('samples')!r}"
     if not isinstance(job.get("randomize"), bool):
         return f"randomize must be true or false, got {job.get('randomize')!r}"
+    if not isinstance(job.get("confirm", False), bool):
+        return f"confirm must be true or false, got {job.get('confirm')!r}"
+    box = job.get("box")
+    if box is not None and not (isinstance(box, (list, tuple)) and len(box) == 4 and all(map(_is_int, box))
+                                and min(box[:2]) >= 0 and min(box[2:]) >= 1):
+        return f"box must be [X, Y, W, H], whole numbers with a width and height of at least 1, got {box!r}"
     if job.get("color_space") not in SPACES:
         return f"unknown colour space {job.get('color_space')!r} (expected {' or '.join(SPACES)})"
     strength = job.get("theme_strength", _default_strength())

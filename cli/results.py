@@ -6,6 +6,8 @@ followed by fsync, so a killed writer leaves at most a truncated last line
 the writer reads what others appended since it last looked, and records a
 job key as done at most once: a second "ok" line for a key is never written,
 whoever ran the job twice (a rerun racing a run that was not really dead).
+The one exception is a render: a key done without one and run again with
+--render gets one more "ok" line, the one with the render (and no more).
 """
 
 from __future__ import annotations
@@ -32,6 +34,10 @@ def parse_lines(data: bytes) -> list:
     return found
 
 
+def _has_render(record: dict) -> bool:
+    return record.get("status") == "ok" and bool((record.get("outputs") or {}).get("render"))
+
+
 class ResultsFile:
     def __init__(self, folder, *, portable_lock: bool = False):
         self.path = Path(folder) / NAME
@@ -39,6 +45,7 @@ class ResultsFile:
         self.portable_lock = portable_lock
         self._read_to = 0          # bytes of the file already parsed
         self._ok = set()
+        self._rendered = set()     # keys with an "ok" line that has a render
 
     def lines(self) -> list:
         try:
@@ -46,10 +53,14 @@ class ResultsFile:
         except FileNotFoundError:
             return []
 
-    def ok_keys(self) -> set:
-        """The keys recorded as done (re-read from the file)."""
+    def ok_keys(self, rendered: bool = False) -> set:
+        """The keys recorded as done (re-read from the file); with `rendered`, those done with a render."""
         self._catch_up()
-        return set(self._ok)
+        return set(self._rendered if rendered else self._ok)
+
+    def _adds_nothing(self, record: dict) -> bool:
+        key = record.get("key")
+        return key in self._rendered or (key in self._ok and not _has_render(record))
 
     def _catch_up(self) -> None:
         """Parse what was appended since the last look (only complete lines)."""
@@ -60,15 +71,17 @@ class ResultsFile:
         except FileNotFoundError:
             return
         end = data.rfind(b"\n") + 1
-        self._ok |= {r.get("key") for r in parse_lines(data[:end]) if r.get("status") == "ok"}
+        done = [r for r in parse_lines(data[:end]) if r.get("status") == "ok"]
+        self._ok |= {r.get("key") for r in done}
+        self._rendered |= {r.get("key") for r in done if _has_render(r)}
         self._read_to += end
 
     def append(self, record: dict) -> bool:
-        """Append one line unless its key is already done; True when it was written."""
+        """Append one line unless its key is already done (with a render, if the line has one); True when written."""
         data = (json.dumps(record, sort_keys=True, default=str) + "\n").encode()
         with FileLock(self.lock_path, portable=self.portable_lock):
             self._catch_up()
-            if record.get("key") in self._ok:
+            if self._adds_nothing(record):
                 return False
             fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | getattr(os, "O_BINARY", 0), 0o644)
             try:
@@ -82,4 +95,6 @@ class ResultsFile:
                 os.close(fd)
             if record.get("status") == "ok":
                 self._ok.add(record.get("key"))
+                if _has_render(record):
+                    self._rendered.add(record.get("key"))
         return True

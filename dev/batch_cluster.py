@@ -132,8 +132,9 @@ def connect(own):
         raise SystemExit(2) from None
 
 
-def ok_keys(out: Path) -> set:
-    return ResultsFile(out).ok_keys()
+def ok_keys(args) -> set:
+    """The keys done as asked (with --render, done with a render), as the batch counts them."""
+    return batch.done_keys(args, ResultsFile(args.out))
 
 
 def main(argv=None) -> int:
@@ -148,7 +149,7 @@ def main(argv=None) -> int:
     if not jobs:
         print("error: no scenes found in the inputs", file=sys.stderr)
         return 2
-    done_before = ok_keys(args.out)
+    done_before = ok_keys(args)
     pending = [j for j in jobs if not all(k in done_before for k in j["keys"])]
     skipped = len(jobs) - len(pending)
     if not pending:
@@ -191,7 +192,7 @@ def main(argv=None) -> int:
             cluster.close()
         job_file.unlink(missing_ok=True)
     elapsed = time.perf_counter() - begin
-    now_ok = ok_keys(args.out)
+    now_ok = ok_keys(args)
     done = sum(all(k in now_ok for k in j["keys"]) for j in pending)
     failed = len(pending) - done
     rate = done / elapsed * 60 if elapsed > 0 else 0.0

@@ -35,6 +35,12 @@ def lines(out):
     return found
 
 
+def summary_lines(proc) -> list:
+    """The run's summary lines, up to their timing (which varies)."""
+    return [line.split(" in ")[0] for line in proc.stderr.splitlines() if line.startswith("[batch] ")
+            and "scheme(s) of" in line]
+
+
 def write_jobs(path, missing):
     jobs = [
         {"scene": str(SCENES / "bedroom" / "scene.json"), "mode": "recommend", "theme": "ncp-001"},
@@ -77,7 +83,12 @@ def test_job_list_good_and_bad(first_run):
     assert "no such file" in messages and "missing.blend" in messages
     assert "Traceback" not in proc.stderr
     assert "scenes/min" in proc.stderr and "left" in proc.stderr
-    assert not list(out.glob(".*tmp*"))
+    assert not list(out.glob(".*tmp*")) and not list(out.glob(".partial-*"))
+    # a broken line is named by where it is, not as a scene called None
+    assert "jobs.jsonl line 3: failed: " in proc.stderr and " None " not in proc.stderr
+    assert ".tmp" not in proc.stderr and ".partial-" not in proc.stderr  # Blender's "Saved ..." lines name the file
+    assert summary_lines(proc) == ["[batch] 6 scheme(s) of 6 job(s): done 4, skipped 0 as already done, failed 2, "
+                                   "rendered 0"]
 
 
 def test_rerun_skips_and_tolerates_a_truncated_line(first_run):
@@ -93,6 +104,10 @@ def test_rerun_skips_and_tolerates_a_truncated_line(first_run):
     new = [json.loads(x) for x in lines_text[len(before):].splitlines()[1:] if x.strip()]
     assert len(new) == 2 and all(r["status"] == "failed" for r in new)  # only the bad jobs again
     assert lines_text.endswith("\n")
+    # nothing was colorized: no rate (two failed lines in no time are not thousands of scenes a minute)
+    assert "scenes/min" not in proc.stderr
+    assert summary_lines(proc) == ["[batch] 6 scheme(s) of 6 job(s): done 0, skipped 4 as already done, failed 2, "
+                                   "rendered 0"]
 
 
 def test_samples_two_schemes(tmp_path):
@@ -151,7 +166,8 @@ def test_bad_values_in_a_job_list_fail_their_job_with_a_clear_message(tmp_path):
     for _ in range(2):  # a rerun does not take them for done
         proc = batch(jobs, "--out", tmp_path / "out")
         assert proc.returncode == 1, proc.stderr[-2000:]
-        assert "already done" not in proc.stderr and "Traceback" not in proc.stderr
+        assert "already done: skipped" not in proc.stderr and "Traceback" not in proc.stderr
+        assert "skipped 0 as already done, failed 5" in proc.stderr
     results = lines(tmp_path / "out")
     assert len(results) == 10 and all(r["status"] == "failed" for r in results)
     errors = [r["error"] for r in results[:5]]
@@ -272,3 +288,60 @@ def test_peak_memory_is_measured():
     from furniture_colorizer.cli.process import peak_rss_mb
 
     assert 5 < peak_rss_mb() < 100_000
+
+
+SMALL_RENDERS = ("--resolution", "32", "24", "--render-samples", "1")  # the README's runs, with tiny renders
+
+
+def test_the_readmes_two_batch_commands_leave_the_bedrooms_best_scheme_rendered(tmp_path):
+    out = tmp_path / "batch"
+    first = batch(SCENES, "--mode", "recommend", "--theme", "ncp-001", "--out", out)
+    assert first.returncode == 0, first.stderr[-2000:]
+    bedroom = next(r for r in lines(out) if r["scene"].endswith("bedroom/scene.json"))
+    assert "render" not in bedroom["outputs"]
+    second = batch(ROOT / "samples" / "batch" / "jobs.jsonl", "--out", out, "--render", "--jobs", "2", *SMALL_RENDERS,
+                   timeout=400)
+    assert second.returncode == 0, second.stderr[-3000:]
+    # jobs.jsonl's first line asks for the bedroom's top 2 under ncp-001: its best is the first run's key
+    again = [r for r in lines(out) if r["key"] == bedroom["key"]]
+    assert [r["status"] for r in again] == ["ok", "ok"] and Path(again[1]["outputs"]["render"]).is_file()
+    assert "1 job(s) done before without a render: done again, with the render" in second.stderr
+    assert summary_lines(second) == ["[batch] 5 scheme(s) of 4 job(s): done 5 (1 done before without a render), "
+                                     "skipped 0 as already done, failed 0, rendered 5"]
+    assert ".tmp" not in second.stderr and ".partial-" not in second.stderr and "fcol-label-views" not in second.stderr
+    assert not list(out.glob(".partial-*"))
+    third = batch(ROOT / "samples" / "batch" / "jobs.jsonl", "--out", out, "--render", "--json", *SMALL_RENDERS)
+    assert third.returncode == 0, third.stderr[-2000:]
+    assert summary_lines(third) == ["[batch] 5 scheme(s) of 4 job(s): done 0, skipped 5 as already done, failed 0, "
+                                    "rendered 0"]
+    assert "scenes/min" not in third.stderr  # nothing done, no rate
+    summary = json.loads(third.stdout)
+    assert (summary["done"], summary["skipped"], summary["rendered"], summary["scenes_per_min"]) == (0, 5, 0, None)
+    keys = [r["key"] for r in lines(out) if r["status"] == "ok"]
+    assert len(keys) == 5 + 5 and keys.count(bedroom["key"]) == 2  # the first run's 5, the second's 5: no more
+
+
+def test_a_job_lists_box_and_confirm_reach_the_photo_and_bad_ones_fail_their_job(tmp_path):
+    room, photo = str(ROOT / "samples" / "room" / "room.json"), str(ROOT / "docs" / "images" / "colorize_sofa.png")
+    jobs = tmp_path / "jobs.jsonl"
+    entries = [{"scene": room, "mode": "photo", "photo": photo},
+               {"scene": room, "mode": "photo", "photo": photo, "confirm": True},
+               {"scene": room, "mode": "photo", "photo": photo, "box": [10, 30, 210, 150]},
+               {"scene": room, "mode": "photo", "photo": photo, "box": [200, 0, 100, 50]},
+               {"scene": room, "mode": "photo", "photo": photo, "box": [1, 2, 3]},
+               {"scene": room, "mode": "photo", "photo": photo, "confirm": "yes"}]
+    jobs.write_text("".join(json.dumps(e) + "\n" for e in entries))
+    proc = batch(jobs, "--out", tmp_path / "out", timeout=400)
+    assert proc.returncode == 1, proc.stderr[-3000:]
+    plain, confirmed, boxed, outside, short, wordy = lines(tmp_path / "out")
+    assert len({r["key"] for r in (plain, confirmed, boxed)}) == 3
+    assert [r["status"] for r in (plain, confirmed, boxed)] == ["ok"] * 3
+    assert confirmed["confirm"] is True and confirmed["result"]["data"]["confirmed"] is True
+    # the objects whose outline fits the sofa's photo poorly are skipped, unless confirmed
+    skipped = {n["objects"][0] for n in plain["result"]["notices"] if n["kind"] == "skipped" and "poorly" in n["text"]}
+    assert skipped and skipped <= set(confirmed["choices"]) and not skipped & set(plain["choices"])
+    assert any(n["kind"] == "low_confidence" for n in confirmed["result"]["notices"])
+    assert boxed["box"] == [10, 30, 210, 150] and boxed["result"]["data"]["box"] == [10, 30, 220, 180]
+    assert outside["status"] == "failed" and "reaches outside the 240x200 photo" in outside["error"]
+    assert short["status"] == "failed" and "line 5: box must be [X, Y, W, H]" in short["error"]
+    assert wordy["status"] == "failed" and "line 6: confirm must be true or false, got 'yes'" in wordy["error"]
