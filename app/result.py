@@ -21,8 +21,8 @@ CANCELLED = "cancelled"                 # the user stopped a long action; the be
 KEPT_BY_USER = "kept_by_user"           # guess categories: a category set by hand was kept
 NO_CATEGORY = "no_category"             # guess categories: nothing plausible found
 
-WARNINGS = {KEPT_BY_USER, NO_CATEGORY, FALLBACK, FLAT_COLOR, SKIPPED, NO_COUNTERPART, SAMPLER_CAP, ALL_LOCKED, LOW_CONFIDENCE,
-            CANCELLED, TOUCHES_EDGE, SEVERAL_PIECES}
+WARNINGS = {KEPT_BY_USER, NO_CATEGORY, FALLBACK, FLAT_COLOR, SKIPPED, NO_COUNTERPART, SAMPLER_CAP, ALL_LOCKED,
+            LOW_CONFIDENCE, CANCELLED, TOUCHES_EDGE, SEVERAL_PIECES}
 
 
 @dataclass(frozen=True)

@@ -84,7 +84,8 @@ def parser():
 
 def defaults(args) -> dict:
     return {"mode": args.mode, "theme": args.theme, "record": args.record, "photo": args.photo,
-            "box": args.box, "confirm": args.confirm, "seed": args.seed, "samples": args.samples, "randomize": args.random, "color_space": args.color_space,
+            "box": args.box, "confirm": args.confirm, "seed": args.seed, "samples": args.samples,
+            "randomize": args.random, "color_space": args.color_space,
             "theme_strength": args.theme_strength}
 
 

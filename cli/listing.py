@@ -28,7 +28,8 @@ KINDS = ("themes", "image_objects", "scene_records", "categories")
 def kind(value: str) -> str:
     name = value.replace("-", "_")
     if name not in KINDS:
-        raise argparse.ArgumentTypeError(f"unknown list {value!r} (one of {', '.join(k.replace('_', '-') for k in KINDS)})")
+        names = ", ".join(k.replace("_", "-") for k in KINDS)
+        raise argparse.ArgumentTypeError(f"unknown list {value!r} (one of {names})")
     return name
 
 
@@ -54,7 +55,8 @@ def parse(argv):
 
 def image_object_entry(obj) -> dict:
     return {"id": obj.id, "category": obj.category, "source": obj.source, "split": obj.split,
-            "parts": [{"roles": list(p.roles), "material": p.material_category} for p in obj.parts], "palette": obj.palette.to_json()["colors"],
+            "parts": [{"roles": list(p.roles), "material": p.material_category} for p in obj.parts],
+            "palette": obj.palette.to_json()["colors"],
             "licence": obj.licence}
 
 

@@ -132,7 +132,8 @@ def test_unwritable_out_is_exit_2(tmp_path):
 
 
 def test_bad_arguments_exit_2(tmp_path):
-    for bad in (["--samples", "0"], ["--resolution", "0", "0"], ["--seed", "abc"], ["--jobs", "-1"]):
+    for bad in (["--samples", "0"], ["--resolution", "0", "0"], ["--seed", "abc"], ["--jobs", "-1"],
+                ["--box", "0", "0", "0", "5"]):
         proc = batch(SCENES / "bedroom" / "scene.json", *bad, "--out", tmp_path)
         # One error line (the bpy module may add its own exit-time memory report after it).
         assert proc.returncode == 2 and proc.stderr.startswith("error:"), proc.stderr
