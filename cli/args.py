@@ -64,6 +64,19 @@ positive = whole_number(1)
 non_negative = whole_number(0)
 
 
+def add_photo_options(parser) -> None:
+    """--confirm (--use-anyway) and --box X Y W H: the photo options the panel has (Use Anyway, Box)."""
+    parser.add_argument("--confirm", "--use-anyway", action="store_true",
+                        help="with a photo, colorize even when the outline fits the photo's object poorly")
+    parser.add_argument("--box", type=non_negative, nargs=4, metavar=("X", "Y", "W", "H"),
+                        help="with a photo, where the object is: left, top, width and height in its pixels")
+
+
+def check_box_size(parser, args) -> None:
+    if args.box and not all(args.box[2:]):
+        parser.error("--box: the width and height must be at least 1")
+
+
 def box_corners(box) -> tuple | None:
     """(x0, y0, x1, y1), what the app takes, of a command line's X Y W H box (None stays None)."""
     if not box:

@@ -63,10 +63,7 @@ def parser():
     p.add_argument("--theme", help="five hex codes or a preset id (recommend)")
     p.add_argument("--record", help="a scene record id (example)")
     p.add_argument("--photo", help="a photo (photo)")
-    p.add_argument("--box", type=cli_args.non_negative, nargs=4, metavar=("X", "Y", "W", "H"),
-                   help="photo: where the object is in the photo, in its pixels")
-    p.add_argument("--confirm", "--use-anyway", action="store_true",
-                   help="photo: colorize even when the outline fits the photo's object poorly")
+    cli_args.add_photo_options(p)
     p.add_argument("--seed", type=cli_args.non_negative, default=0)
     p.add_argument("--samples", type=cli_args.positive, default=1, help="recommend: write the top K schemes")
     add_theme_strength(p)
@@ -360,8 +357,7 @@ def main(argv) -> int:
     try:
         p = parser()
         args = p.parse_args(argv)
-        if args.box and not all(args.box[2:]):
-            p.error("--box: the width and height must be at least 1")
+        cli_args.check_box_size(p, args)
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else cli_args.REFUSED
     args.out = args.out.resolve()

@@ -44,10 +44,7 @@ def parser():
     reference.add_argument("--photo", type=Path)
     reference.add_argument("--scene-record")
     p.add_argument("--category", type=cli_args.furniture_category)
-    p.add_argument("--confirm", "--use-anyway", action="store_true",
-                   help="with --photo, colorize even when the outline fits the photo's object poorly")
-    p.add_argument("--box", type=cli_args.non_negative, nargs=4, metavar=("X", "Y", "W", "H"),
-                   help="with --photo, where the object is: left, top, width and height in the photo's pixels")
+    cli_args.add_photo_options(p)
     p.add_argument("--unit", choices=("cm", "m", "mm", "inch"), help="the model file's unit (default: guessed)")
     p.add_argument("--up", choices=("y", "z"), help="the model file's up axis (default: guessed)")
     p.add_argument("--render", type=Path)
@@ -70,8 +67,7 @@ def parse(argv):
         p.error("--before needs --render")
     if (args.confirm or args.box) and not args.photo:
         p.error(f"{'--confirm' if args.confirm else '--box'} needs --photo")
-    if args.box and not all(args.box[2:]):
-        p.error("--box: the width and height must be at least 1")
+    cli_args.check_box_size(p, args)
     return args
 
 
