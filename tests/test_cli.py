@@ -147,6 +147,7 @@ argv = [scene, scene, "--mode", "recommend", "--theme", "ncp-001", "--seed", "1"
 result["code"] = cli.HANDLERS["fcol_batch"](argv)
 result["enabled_after"] = addon.__name__ in bpy.context.preferences.addons
 result["code_again"] = cli.HANDLERS["fcol_batch"](argv)
+result["list_code"] = cli.HANDLERS["fcol_list"](["themes", "categories", "--json"])
 print("RESULT " + json.dumps(result))
 '''
 
@@ -184,8 +185,12 @@ def test_the_installed_zip_runs_a_batch_through_its_registered_command(tmp_path)
     assert result["handles"] == len(COMMANDS)
     assert result["code"] == 0 and result["code_again"] == 0, proc.stderr[-3000:]
     assert result["enabled_after"]  # loading scenes did not disable the extension
-    summaries = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    printed = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    summaries = [s for s in printed if "done" in s]
     assert [(s["done"], s["skipped"]) for s in summaries] == [(1, 0), (0, 1)]  # the same scene twice is one job
+    (listed,) = [s for s in printed if "themes" in s]  # fcol_list, from the installed copy's own database
+    assert result["list_code"] == 0 and len(listed["themes"]) == 100 and len(listed["categories"]) == 18
+    assert Path(listed["database"]) == installed / "database"
     records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
     assert len(records) == 1 and records[0]["status"] == "ok" and records[0]["seed"] == 1
     assert Path(records[0]["outputs"]["blend"]).is_file()
