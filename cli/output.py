@@ -60,9 +60,17 @@ def keep_stdout_for_results() -> None:
     os.dup2(2, 1)
 
 
+@contextmanager
 def results_to_stdout():
     """Inside the `with`, print() writes the command's own output to the real stdout."""
-    return redirect_stdout(_results) if _results is not None else nullcontext()
+    if _results is None:
+        yield
+        return
+    try:
+        with redirect_stdout(_results):
+            yield
+    finally:
+        _results.flush()  # the process may leave by os._exit, which flushes nothing
 
 
 def _plain(value):

@@ -73,7 +73,7 @@ def main(argv) -> int:
             f"`blender -b -c {argv[0]} ...` with the extension installed, or this script with a Python that has "
             f"them (pip install -r requirements.txt)", output.wants_json(argv))
     command = argv[0].replace("-", "_")
-    if command == "fcol_segment":  # pure numpy: no Blender needed
+    if command in ("fcol_segment", "fcol_list"):  # no Blender needed
         return cli.HANDLERS[command](argv[1:])
     importlib.import_module(package.__name__ + ".cli.launch").started_by_script(from_blender)
     if not registered:

@@ -40,6 +40,7 @@ def commands(tmp: Path) -> dict:
                            [BEDROOM, "--theme", "#12345"]),
         "fcol_batch": ([BEDROOM, "--out", tmp / "batch", "--theme", "ncp-001"],
                        [BEDROOM, "--out", tmp / "a-file" / "batch", "--theme", "ncp-001"]),
+        "fcol_list": (["themes"], ["--database", tmp / "no-database"]),
     }
 
 
@@ -61,6 +62,9 @@ def test_text_output_has_no_blender_lines_either(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     faces = proc.stdout.splitlines()
     assert faces and all(line.isidentifier() for line in faces), faces[:5]  # one role name per face
+    proc = run_py("fcol_recommend", BEDROOM, "--theme", "ncp-001", "--samples", "1")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.startswith("Recommended a scheme: 8 object(s)"), proc.stdout[:300]  # printed, then exit
 
 
 def test_a_python_without_the_wheels_gets_one_error_line(tmp_path):
