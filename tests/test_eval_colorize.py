@@ -123,6 +123,36 @@ def test_symmetric_distance_counts_colours_the_render_adds():
     assert one_way < 1e-6 < both
 
 
+def test_whole_object_measure_compares_the_photo_palette_with_every_solid_render_pixel():
+    from furniture_colorizer.core.palette import Palette
+
+    red, blue = [0.8, 0.1, 0.1], [0.1, 0.1, 0.9]
+    photo = Palette(np.array([red] * 5), np.full(5, 0.2))
+    rgba = np.zeros((40, 40, 4), dtype=np.uint8)  # transparent film: background pixels have alpha 0
+    rgba[5:35, 5:35] = (*np.round(np.array(red) * 255), 255)
+    same = ev.whole_object_distances(photo, rgba, seed=0)
+    assert same["render_pixels"] == 900 and same["symmetric"] < 3.0  # 8-bit rounding, summed over five colours
+    rgba[5:15, 5:35, :3] = np.round(np.array(blue) * 255)  # a third of the object in a colour the photo lacks
+    other = ev.whole_object_distances(photo, rgba, seed=0)
+    assert other["symmetric"] > same["symmetric"] + 20
+    rgba[..., 3] = 0
+    assert ev.whole_object_distances(photo, rgba, seed=0) == {}  # nothing rendered: not scored
+
+
+def test_photo_summary_reads_the_measure_it_is_given():
+    cases = [{"methods": {m: {"distance": 50.0, "symmetric": 40.0 + i} for m in ev.PHOTO_METHODS},
+              "whole_object_measure": {m: {"distance": 30.0, "symmetric": 20.0 + (m == "aligned") * 10 + i}
+                                       for m in ev.PHOTO_METHODS}} for i in range(4)]
+    per_part = ev.summarise_photos(cases)
+    whole = ev.summarise_photos(cases, measure="whole_object_measure")
+    assert per_part["aligned"]["mean_symmetric_distance"] == 41.5
+    assert whole["aligned"]["mean_symmetric_distance"] == 31.5 and whole["flat_dominant"]["cases"] == 4
+    assert whole["flat_dominant"]["aligned_margin_symmetric"]["absolute"] == -10.0
+    assert whole["aligned"]["symmetric_ci95"] is not None and whole["aligned"]["ci95"] is not None
+    assert ev.summarise_photos([{"methods": cases[0]["methods"]}], measure="whole_object_measure")["aligned"][
+        "cases"] == 0  # a case without the measure is left out, not an error
+
+
 def test_flat_dominant_paints_every_part_one_flat_colour(scene):
     from furniture_colorizer.bridge import colorization
 

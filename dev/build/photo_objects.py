@@ -15,7 +15,10 @@ polygon for COCO) and its parts; what comes out:
   scene_records.json  one record per room photo with two or more objects: the
                       co-occurrence data of the recommender's pairwise term
   review/*.png        contact sheets (photo | object, room magenta | parts) to check by eye: a fixed
-                      sample, then every skipped object whose mask was found
+                      sample, then every skipped object whose mask was found; of the
+                      IKEA crops only the development side (dev/eval/photo_split.py),
+                      as with --quick. The image objects cover every crop: they are
+                      the extension's image database, not a measurement.
   summary.json        counts per dataset, category, number of parts and skip reason
   cache/              one JSON per photo, keyed by the photo's bytes and the code
 
@@ -133,10 +136,19 @@ def find_jobs(photos: Path) -> list[Job]:
     return sorted(jobs, key=lambda j: (j.dataset, j.stem))
 
 
+def development_jobs(jobs: list[Job]) -> list[Job]:
+    """The jobs whose photos method work may look at: of the IKEA crops, the development side only."""
+    from dev.eval import photo_split  # imported here: it reads this module's categories
+
+    split = photo_split.load()
+    return [j for j in jobs if j.dataset != "ikea"
+            or split["crops"].get(j.image.name, {}).get("side") == "development"]
+
+
 def quick_jobs(jobs: list[Job]) -> list[Job]:
-    """A handful per dataset, IKEA ones from whole room photos so scene records come out."""
+    """A handful per dataset, IKEA ones (development side) from whole room photos so scene records come out."""
     by_room = defaultdict(list)
-    for j in jobs:
+    for j in development_jobs(jobs):
         if j.dataset == "ikea":
             by_room[j.meta[0]].append(j)
     ikea = [j for room in sorted(by_room) if len(by_room[room]) >= 2 for j in by_room[room]][:QUICK_PHOTOS]
@@ -330,7 +342,11 @@ def review_row(image: np.ndarray, mask: np.ndarray, labels, caption: str) -> Ima
 
 
 def review_sample(jobs: list[Job], photos: Path, count: int, skipped_ids: set) -> list[tuple]:
-    """(title, rows) for a fixed sample of objects and for every skipped one, segmented again."""
+    """(title, rows) for a fixed sample of objects and for every skipped one, segmented again.
+
+    Sheets are looked at while the method is developed, so no crop of the sealed test set is drawn.
+    """
+    jobs = development_jobs(jobs)
     rng = np.random.default_rng(SEED)
     picked = set(rng.choice(len(jobs), min(count, len(jobs)), replace=False).tolist())
     ok_rows, bad_rows = [], []

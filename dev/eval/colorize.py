@@ -57,8 +57,11 @@ the same flat colour under every method (write_plan's: the reference
 palette's largest bin), is measured like any other part, and takes no part
 in the baselines' random draws or permutation; the report counts such parts.
 
-"From my photo": up to --photos IKEA product crops (research photos, seeded,
-spread over their furniture categories) go through
+"From my photo": the IKEA product crops are split once, by product and by
+room photo, into a development and a test set (dev/eval/photo_split.json,
+each image by its sha256; dev/eval/photo_split.py says how). On each side up
+to --photos crops (research photos, seeded, spread over their furniture
+categories; each checked against its recorded hash) go through
 core.photo_parts.segment_object; found_share is the share with a mask and
 parts. Each found photo colorizes a seeded held-out model of its category
 and is rendered from the view the silhouette search chose for it, with four
@@ -77,11 +80,23 @@ methods side by side:
   whole_object   one swatch everywhere, as for the render references
   flat_dominant  the whole model in the photo object's heaviest colour
 
-Each is scored per photo part: the photo pixels of the part that the
-aligned render covers, against the render's pixels there, equation 2 photo
--> render and symmetric (the mean of both directions). The photos and every
-render stay in a temporary folder outside the repository, deleted at the
-end; the report holds numbers only.
+Two measures, side by side (the report's photo.measure says what each
+rewards):
+
+  per part       per photo part: the photo pixels of the part that the
+                 aligned render covers, against the render's pixels there,
+                 equation 2 photo -> render and symmetric (the mean of both
+                 directions); photo.test and photo.development
+  whole object   the same model and materials rendered again from the fixed
+                 VIEW, the palette of all its pixels against the photo
+                 object's palette under GrabCut's mask alone, photo -> render
+                 and symmetric; photo.whole_object_measure.test / .development
+
+The test side is what the report states; development is what method work
+looks at (the contact sheet shows development photos only, and the test
+photos' names stay out of the report). The photos and every render stay in
+a temporary folder outside the repository, deleted at the end; the report
+holds numbers only.
 """
 
 from __future__ import annotations
@@ -103,6 +118,7 @@ from dev import files, paths
 from dev.args import Parser
 from dev.build import render_objects as ro  # the database renders' scene, camera and label decoding
 from dev.build.photo_objects import ikea_category  # IKEA product line -> our category
+from dev.eval import photo_split
 from furniture_colorizer.core import photo_parts, silhouette
 from furniture_colorizer.core.errors import ColorizerError
 from furniture_colorizer.core.palette import DEFAULT_SPACE, extract_palette, palette_distance
@@ -183,28 +199,13 @@ def pick_models(records: list, references: dict, limit: int | None, seed: int) -
     return picked, dict(skipped)
 
 
-def ikea_photos(photos: Path, n: int, categories: set, seed: int) -> tuple:
-    """Up to n (path, category) IKEA crops of categories with a held-out model, spread over categories."""
-    entries = json.loads((photos / "ikea" / "objects.json").read_text())
-    by_category = defaultdict(list)
-    unmapped = 0
-    for e in sorted(entries, key=lambda e: e["image"]):
-        try:
-            category = ikea_category(e)
-        except KeyError:
-            unmapped += 1
-            continue
-        if category in categories:
-            by_category[category].append(photos / "ikea" / "images" / e["image"])
-    rng = np.random.default_rng(seed)
-    queues = {c: [ps[i] for i in rng.permutation(len(ps))] for c, ps in sorted(by_category.items())}
-    picked = []
-    while len(picked) < n and any(queues.values()):
-        for c in sorted(queues):
-            if queues[c] and len(picked) < n:
-                picked.append((queues[c].pop(0), c))
-    return picked, {"crops": len(entries), "unmapped": unmapped,
-                    "of_a_category_with_test_models": sum(len(v) for v in by_category.values())}
+def ikea_photos(photos: Path, n: int, categories: set, seed: int, side: str) -> tuple:
+    """Up to n (path, category) IKEA crops of one side of the photo split, of categories with a held-out model,
+    spread over categories; PhotoSplitError when an image is not the one the split recorded."""
+    entries = photo_split.side_entries(photos, side)
+    pool = [e for e in entries if ikea_category(e) in categories]
+    picked = [(photos / "ikea" / "images" / e["image"], c) for e, c in photo_split.spread_pick(pool, n, seed)]
+    return picked, {"crops": len(entries), "of_a_category_with_test_models": len(pool)}
 
 
 def read_photo(path: Path) -> np.ndarray:
@@ -348,10 +349,15 @@ def part_distances(references: list, palettes: list, space: str = DEFAULT_SPACE)
     return [palette_distance(np.asarray(r), p.colors, space) for r, p in zip(references, palettes)]
 
 
+def both_ways(a, b, space: str = DEFAULT_SPACE) -> tuple:
+    """Equation 2 from palette a to b and from b to a (colour arrays)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return palette_distance(a, b, space), palette_distance(b, a, space)
+
+
 def part_symmetric(references: list, palettes: list, space: str = DEFAULT_SPACE) -> list:
     """The mean of equation 2 both ways per part: colours the render adds but the reference lacks count too."""
-    return [(palette_distance(np.asarray(r), p.colors, space) + palette_distance(p.colors, np.asarray(r), space)) / 2
-            for r, p in zip(references, palettes)]
+    return [sum(both_ways(r, p.colors, space)) / 2 for r, p in zip(references, palettes)]
 
 
 def evaluate_case(bpy, obj, category: str, reference, library, *, seed: int, workdir: Path,
@@ -488,6 +494,7 @@ def run_models(bpy, models: Path, picked: list, references: dict, k: int, librar
 
 
 PHOTO_METHODS = ("aligned", "area_layout", "whole_object", "flat_dominant")
+PHOTO_SIDES = ("test", "development")  # of dev/eval/photo_split.json; method work reads development only
 MIN_REGION_PIXELS = 50  # photo pixels of a photo part inside the aligned render, for its palettes
 
 
@@ -539,8 +546,9 @@ def region_distances(photo_rgb, photo_parts_map, render_rgba, seed: int) -> dict
             continue
         p = extract_palette(photo_rgb[region], seed=seed)
         r = extract_palette(rgb[warped[region]], seed=seed)
-        forward.append(palette_distance(p.colors, r.colors, DEFAULT_SPACE))
-        backward.append(palette_distance(r.colors, p.colors, DEFAULT_SPACE))
+        there, back = both_ways(p.colors, r.colors)
+        forward.append(there)
+        backward.append(back)
         pixels.append(int(region.sum()))
     if not forward:
         return {}
@@ -548,6 +556,16 @@ def region_distances(photo_rgb, photo_parts_map, render_rgba, seed: int) -> dict
             "symmetric": float(np.mean([(a + b) / 2 for a, b in zip(forward, backward)])),
             "regions": len(forward), "render_iou": round(float(score), 4),
             "per_region": [[n, round(a, 1), round(b, 1)] for n, a, b in zip(pixels, forward, backward)]}
+
+
+def whole_object_distances(photo_palette, render_rgba, seed: int) -> dict:
+    """Equation 2 between the photo object's whole palette and the render's (its solid pixels), both ways."""
+    solid = render_rgba[..., 3] == 255
+    if solid.sum() < MIN_REGION_PIXELS:
+        return {}
+    render = extract_palette(render_rgba[..., :3][solid].astype(np.float64) / 255.0, seed=seed)
+    forward, backward = both_ways(photo_palette.colors, render.colors)
+    return {"distance": forward, "symmetric": (forward + backward) / 2, "render_pixels": int(solid.sum())}
 
 
 def run_photos(bpy, models: Path, records: list, photos: list, library, seed: int, workdir: Path,
@@ -568,12 +586,12 @@ def run_photos(bpy, models: Path, records: list, photos: list, library, seed: in
             reasons[exc.reason] += 1
             log(f"[photo {n}/{len(photos)}] {category}: not found ({exc.reason})")
             continue
-        found.append((n, category, seg, path))
+        found.append((n, category, seg, path))  # seg.mask: GrabCut's, before the view refines it
         log(f"[photo {n}/{len(photos)}] {category}: {int(seg.labels.max()) + 1} parts ({time.time() - t0:.1f} s)")
     # One scene per model: the photos of a category share a few seeded held-out models.
     assigned = defaultdict(list)
     for n, category, seg, path in found:
-        options = by_category[category]
+        options = by_category[category]  # the library has no IKEA product's own model: a held-out one
         record = options[int(case_rng(seed, "photo-model", str(n)).integers(len(options)))]
         assigned[record["id"]].append((record, n, seg, path))
     cases = []
@@ -581,16 +599,17 @@ def run_photos(bpy, models: Path, records: list, photos: list, library, seed: in
         record = assigned[model_id][0][0]
         category = record["category"]
         obj = build_scene(bpy, load_model(models, record), category, RESOLUTION, SAMPLES)
-        camera = bpy.context.scene.camera
+        camera, key, drawn = bpy.context.scene.camera, bpy.data.objects["key"], ro_drawn(obj)
         for _, n, seg, path in assigned[model_id]:
             t0 = time.time()
             try:
                 reading = lv.read_photo(obj, category, None, segmentation=seg, seed=seed, confirm=True,
                                         name=f"photo{n}", library=library)
                 a, e, f = reading.reading.view_angles
-                lv.place_camera(camera, ro_drawn(obj), a, e, f)  # the scoring camera: the chosen view
-                case = {"model": model_id, "category": category, "photo_parts": int(reading.segmentation.labels.max()) + 1,
-                        **reading.data(), "methods": {}}
+                photo_palette = extract_palette(seg.image[seg.mask], seed=seed)
+                case = {"photo": path.name, "model": model_id, "category": category,
+                        "photo_parts": int(reading.segmentation.labels.max()) + 1,
+                        **reading.data(), "methods": {}, "whole_object_measure": {}}
                 case["low_confidence"] = reading.reading.iou < silhouette.MIN_IOU
                 renders = {}
                 for method in PHOTO_METHODS:
@@ -601,11 +620,16 @@ def run_photos(bpy, models: Path, records: list, photos: list, library, seed: in
 
                     materials.assign_parts(obj, polygon_part, mats)
                     bpy.context.scene.render.engine = "CYCLES"
+                    lv.place_camera(camera, drawn, a, e, f)  # the per-part measure's camera: the chosen view
                     rgba = ro.render_to(bpy, workdir / "beauty.png")
                     renders[method] = rgba
                     d = region_distances(reading.segmentation.image, reading.segmentation.labels, rgba, seed)
                     if d:
                         case["methods"][method] = d
+                    ro.place_camera(bpy, camera, key, drawn, VIEW[1], VIEW[2])  # the whole-object measure's: fixed
+                    whole = whole_object_distances(photo_palette, ro.render_to(bpy, workdir / "fixed.png"), seed)
+                    if whole:
+                        case["whole_object_measure"][method] = whole
             except ColorizerError as exc:
                 failures[type(exc).__name__] += 1
                 log(f"  photo {n} on {model_id}: {exc}")
@@ -629,19 +653,22 @@ def ro_drawn(obj) -> np.ndarray:
     return vertices[np.unique(triangles)]
 
 
-def summarise_photos(cases: list, seed: int = SEED) -> dict:
-    scored = [c for c in cases if all(m in c["methods"] for m in PHOTO_METHODS)]
+def summarise_photos(cases: list, seed: int = SEED, measure: str = "methods") -> dict:
+    """Per method the mean of one measure over the photos every method was scored on, with intervals, and
+    each baseline's margin over the aligned method; measure: "methods" (per part) or "whole_object_measure"."""
+    scored = [c for c in cases if all(m in c.get(measure, {}) for m in PHOTO_METHODS)]
     out = {}
     for m in PHOTO_METHODS:
-        d = np.array([c["methods"][m]["distance"] for c in scored])
-        s = np.array([c["methods"][m]["symmetric"] for c in scored])
+        d = np.array([c[measure][m]["distance"] for c in scored])
+        s = np.array([c[measure][m]["symmetric"] for c in scored])
         out[m] = {"mean_palette_distance": round(float(d.mean()), 3) if len(d) else None,
+                  "ci95": bootstrap_ci(d, seed),
                   "mean_symmetric_distance": round(float(s.mean()), 3) if len(s) else None,
                   "symmetric_ci95": bootstrap_ci(s, seed), "cases": len(s)}
     if scored:
-        aligned = np.array([c["methods"]["aligned"]["symmetric"] for c in scored])
+        aligned = np.array([c[measure]["aligned"]["symmetric"] for c in scored])
         for m in PHOTO_METHODS[1:]:
-            gap = np.array([c["methods"][m]["symmetric"] for c in scored]) - aligned
+            gap = np.array([c[measure][m]["symmetric"] for c in scored]) - aligned
             out[m]["aligned_margin_symmetric"] = {"absolute": round(float(gap.mean()), 3),
                                                   "ci95": bootstrap_ci(gap, seed),
                                                   "aligned_better_share": round(float(np.mean(gap > 0)), 3)}
@@ -701,13 +728,20 @@ def print_table(report: dict) -> None:
     retrieval = methods["paper"].get("mean_retrieval_distance")
     if retrieval is not None:
         print(f"(paper, the chosen swatches' own palettes before rendering: {retrieval:.1f})")
-    print(f"\nFrom my photo: {photo['found']}/{photo['tried']} IKEA crops found, {photo['cases']} colorized, "
-          f"median IoU {photo['median_iou']}, {photo['low_confidence_cases']} under the IoU threshold")
-    for m in PHOTO_METHODS:
-        row = photo["methods"].get(m)
-        if row and row["mean_palette_distance"] is not None:
-            print(f"  {m:16s} photo->render {row['mean_palette_distance']:7.1f}   symmetric "
-                  f"{row['mean_symmetric_distance']:7.1f}   {row.get('aligned_margin_symmetric', '')}")
+    for side in PHOTO_SIDES:
+        if side not in photo:
+            continue
+        p = photo[side]
+        print(f"\nFrom my photo, {side} photos: {p['found']}/{p['tried']} IKEA crops found, {p['cases']} colorized, "
+              f"median IoU {p['median_iou']}, {p['low_confidence_cases']} under the IoU threshold")
+        for label, rows in (("per part", p["methods"]), ("whole object", photo["whole_object_measure"][side])):
+            for m in PHOTO_METHODS:
+                row = rows.get(m)
+                if row and row["mean_symmetric_distance"] is not None:
+                    ci = row["symmetric_ci95"]
+                    print(f"  {label:13s}{m:16s} photo->render {row['mean_palette_distance']:7.1f}   symmetric "
+                          f"{row['mean_symmetric_distance']:7.1f} [{ci[0] if ci else '-'}, {ci[1] if ci else '-'}]"
+                          f"   {row.get('aligned_margin_symmetric', '')}")
     pm_ = report.get("photo_match") or {}
     if pm_:
         print(f"photo_match (test renders): exact {pm_.get('exact_share')} (area/layout {pm_.get('area_layout_exact')})")
@@ -729,29 +763,28 @@ def evaluate(args, log=print) -> dict:
     if args.only:
         records = [r for r in records if r["id"] in set(args.only)]
     picked, skipped = pick_models(records, references, args.limit_models, args.seed)
+    picks = {}  # side -> (photos, pool counts); every image checked against the split's hash before any work
+    if args.photos > 0 and (args.photo_dir / "ikea" / "objects.json").is_file():
+        picks = {side: ikea_photos(args.photo_dir, args.photos, {r["category"] for r in records}, args.seed, side)
+                 for side in PHOTO_SIDES}
     workdir = Path(tempfile.mkdtemp(prefix="fcol-eval-colorize-"))  # outside the repository, removed below
     try:
         failures = Counter()
         cases = run_models(bpy, args.models, picked, references, args.references_per_model, library, args.seed,
                            workdir, failures, log)
         model_seconds = time.time() - start
-        photo_cases, reasons, photo_failures, photo_counts, sheet_path = [], {}, {}, {}, None
-        photos = []
-        if args.photos > 0 and (args.photo_dir / "ikea" / "objects.json").is_file():
-            photos, photo_counts = ikea_photos(args.photo_dir, args.photos, {r["category"] for r in records},
-                                               args.seed)
-            sheet = []
-            photo_cases, reasons, photo_failures = run_photos(bpy, args.models, records, photos, library, args.seed,
-                                                              workdir, log, sheet)
-            sheet_path = contact_sheet(sheet, args.sheet)
+        runs, sheet = {}, []
+        for side, (photos, _) in picks.items():
+            log(f"photos, {side} side of the split:")
+            # the contact sheet is looked at in method work: development photos only
+            runs[side] = run_photos(bpy, args.models, records, photos, library, args.seed, workdir, log,
+                                    sheet if side == "development" else None)
+        sheet_path = contact_sheet(sheet, args.sheet)
         from dev.eval import photo_match as eval_photo_match
         photo_match_report = eval_photo_match.aligned_report(args.models)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
         ro.reset_scene(bpy)
-    tried = len(photos)
-    found = tried - sum(reasons.values())
-    photo_summary = summarise_photos(photo_cases, seed=args.seed)
     visible = sum(c["visible_parts"] for c in cases)
     report = {
         "command": COMMAND,
@@ -761,33 +794,7 @@ def evaluate(args, log=print) -> dict:
                     f"case's parts with >= {MIN_PART_PIXELS} pixels in view, then mean over cases; lower is better; "
                     "margins are baseline minus paper (positive: the paper's method is nearer the reference)"),
         "methods": summarise(cases, seed=args.seed),
-        "photo": {
-            "found_share": round(found / tried, 3) if tried else None,
-            "measure": ("per photo part (core/photo_parts.py), the photo pixels under the render's silhouette aligned "
-                        "to the photo mask (the chosen view's camera, one for every method): equation 2 (CIELAB) "
-                        "photo -> render (mean_palette_distance) and the mean of both directions "
-                        "(mean_symmetric_distance); mean over parts, then over photos; lower is better"),
-            "low_confidence_cases": sum(1 for c in photo_cases if c["low_confidence"]),
-            "median_iou": round(float(np.median([c["iou"] for c in photo_cases])), 4) if photo_cases else None,
-            "contact_sheet": (str(sheet_path.resolve().relative_to(paths.ROOT)) if sheet_path.resolve().is_relative_to(
-                paths.ROOT) else str(sheet_path)) if sheet_path else None,
-            "tried": tried,
-            "found": found,
-            "not_found": reasons,
-            "cases": len(photo_cases),
-            "cases_failed": photo_failures,
-            "models": len({c["model"] for c in photo_cases}),
-            "parts_per_photo": dict(sorted(Counter(str(c["photo_parts"]) for c in photo_cases).items())),
-            "methods": photo_summary,
-            "by_category": {cat: {"cases": len(cs), **{m: round(float(np.mean(
-                [c["methods"][m]["symmetric"] for c in cs if m in c["methods"]] or [np.nan])), 2)
-                for m in PHOTO_METHODS}} for cat, cs in sorted(
-                    {c["category"]: [d for d in photo_cases if d["category"] == c["category"]]
-                     for c in photo_cases}.items())},
-            "cases_detail": photo_cases,
-            "source": "IKEA product crops (research use): numbers only, nothing of the photos is stored",
-            **({"pool": photo_counts} if photo_counts else {}),
-        },
+        "photo": photo_report(picks, runs, sheet_path, args.seed),
         "counts": {
             "models": len(picked),
             "models_skipped": skipped,
@@ -829,13 +836,84 @@ def evaluate(args, log=print) -> dict:
     return report
 
 
+PER_PART_MEASURE = (
+    "per photo part (core/photo_parts.py, inside the mask the chosen view refined), the photo pixels under the "
+    "render's silhouette aligned to the photo mask (the chosen view's camera, one for every method): equation 2 "
+    "(CIELAB) photo -> render (mean_palette_distance) and the mean of both directions (mean_symmetric_distance); "
+    "mean over parts, then over photos; lower is better. It rewards putting each photo part's colours on the "
+    "part of the model that covers it in the aligned view: the role reading, the view search and the silhouette "
+    "refinement that the aligned method is built on (its scoring camera and alignment are the aligned method's "
+    "own, and its parts are the refined mask's), and it penalises one colour for a photo of differently "
+    "coloured parts")
+WHOLE_OBJECT_MEASURE = (
+    "the whole object: the colorized model (the photographed product's model where the library has one; it has "
+    "none of the IKEA products, so the held-out model the per-part measure uses) rendered from a fixed view "
+    f"(the database's {VIEW[0]}, azimuth {VIEW[1]:g}, elevation {VIEW[2]:g}, its studio light), the palette of "
+    "all its pixels against the palette of the photo object under GrabCut's mask alone (core/photo_parts.py, "
+    "before the view refines it): equation 2 (CIELAB) photo -> render and the mean of both directions; lower is "
+    "better. It rewards the object's overall colours whichever part wears them: the dominant colour over most "
+    "of the model, and colours the mask takes in from around the object (floor, wall, shadow) count as the "
+    "object's. It does not see which part wears which colour, the view search or the refined mask, so a flat "
+    "dominant colour loses little and a right colour on the wrong part loses nothing")
+
+
+def photo_side(photos: list, counts: dict, run: tuple, seed: int, named: bool) -> dict:
+    """One side of the photo split: how many were found and both measures' per-photo means, with intervals."""
+    cases, reasons, failures = run
+    if not named:  # the test photos' names stay out of what method work reads
+        cases = [{k: v for k, v in c.items() if k != "photo"} for c in cases]
+    tried = len(photos)
+    found = tried - sum(reasons.values())
+    categories = sorted({c["category"] for c in cases})
+    return {
+        "found_share": round(found / tried, 3) if tried else None,
+        "low_confidence_cases": sum(1 for c in cases if c["low_confidence"]),
+        "median_iou": round(float(np.median([c["iou"] for c in cases])), 4) if cases else None,
+        "tried": tried,
+        "found": found,
+        "not_found": reasons,
+        "cases": len(cases),
+        "cases_failed": failures,
+        "models": len({c["model"] for c in cases}),
+        "parts_per_photo": dict(sorted(Counter(str(c["photo_parts"]) for c in cases).items())),
+        "methods": summarise_photos(cases, seed=seed),
+        "by_category": {cat: {"cases": sum(1 for c in cases if c["category"] == cat), **{m: round(float(np.mean(
+            [c["methods"][m]["symmetric"] for c in cases if c["category"] == cat and m in c["methods"]]
+            or [np.nan])), 2) for m in PHOTO_METHODS}} for cat in categories},
+        "pool": counts,
+        "cases_detail": cases,
+    }
+
+
+def photo_report(picks: dict, runs: dict, sheet_path, seed: int) -> dict:
+    """The report's photo part: the split, each side under the per-part measure, and the whole-object measure."""
+    split = photo_split.load()
+    sides = {side: photo_side(*picks[side], runs[side], seed, named=side == "development") for side in runs}
+    return {
+        "measure": {"per_part": PER_PART_MEASURE, "whole_object": WHOLE_OBJECT_MEASURE},
+        "split": {"file": str(photo_split.SPLIT.relative_to(paths.ROOT)), "rule": split["rule"],
+                  "crops": split["counts"], "rooms": split["rooms"],
+                  "checked": "every photo used matched its sha256 in the split",
+                  "reading": "development is what method work may look at; the test side is reported, and its "
+                             "photos' names are left out of this report"},
+        **sides,
+        "whole_object_measure": {side: summarise_photos(runs[side][0], seed=seed, measure="whole_object_measure")
+                                 for side in runs},
+        "contact_sheet": (str(sheet_path.resolve().relative_to(paths.ROOT)) if sheet_path.resolve().is_relative_to(
+            paths.ROOT) else str(sheet_path)) if sheet_path else None,
+        "contact_sheet_side": "development",
+        "source": "IKEA product crops (research use): numbers only, nothing of the photos is stored",
+    }
+
+
 def parse(argv=None):
     parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--models", type=Path, default=MODELS, help="the labelled model library")
     parser.add_argument("--limit-models", type=int, default=DEFAULT_LIMIT_MODELS,
                         help="held-out models to run, categories in turn (0: all)")
     parser.add_argument("--references-per-model", type=int, default=DEFAULT_REFERENCES)
-    parser.add_argument("--photos", type=int, default=DEFAULT_PHOTOS, help="IKEA crops to try (0: none)")
+    parser.add_argument("--photos", type=int, default=DEFAULT_PHOTOS,
+                        help="IKEA crops to try on each side of the photo split (0: none)")
     parser.add_argument("--photo-dir", type=Path, default=PHOTOS)
     parser.add_argument("--only", nargs="*", help="these test model ids only")
     parser.add_argument("--sheet", type=Path, default=paths.ROOT / "docs" / "images" / "colorize_photo_sheet.png",
@@ -858,6 +936,9 @@ def main(argv=None) -> int:
     addon.register()
     try:
         report = evaluate(args, log=lambda line: print(line, flush=True))
+    except photo_split.PhotoSplitError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     finally:
         addon.unregister()
     files.write_json(args.report, report)
