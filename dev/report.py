@@ -154,31 +154,60 @@ def colorize(r) -> list:
         table(["method", "distance", "symmetric", "the paper's margin (95% CI)", "paper nearer in"], rows))
 
 
+PHOTO_METHOD_NAMES = {"aligned": "aligned view (roles read under the silhouette)",
+                      "area_layout": "area and layout matching", "whole_object": "one swatch for the whole object",
+                      "flat_dominant": "the photo's dominant colour"}
+
+
+def sentence(text: str) -> str:
+    return text[0].upper() + text[1:] + "."
+
+
+def photo_rows(sides: dict) -> list:
+    """A row per photo method: per side its symmetric distance and the aligned method's margin, with intervals."""
+    rows = []
+    for key, name in PHOTO_METHOD_NAMES.items():
+        row = [name]
+        for side in ("test", "development"):
+            m = sides[side][key]
+            margin = m.get("aligned_margin_symmetric")
+            row += [f"{num(m['mean_symmetric_distance'])} ({ci(m['symmetric_ci95'])})",
+                    f"{num(margin['absolute'])} ({ci(margin['ci95'])}), {pct(margin['aligned_better_share'], 0)}"
+                    if margin else ""]
+        rows.append(row)
+    return rows
+
+
 def colorize_photo(r) -> list:
     p = r["colorize"]["photo"]
     match = r["colorize"]["photo_match"]
-    names = {"aligned": "aligned view (roles read under the silhouette)", "area_layout": "area and layout matching",
-             "whole_object": "one swatch for the whole object", "flat_dominant": "the photo's dominant colour"}
-    rows = []
-    for key, name in names.items():
-        m = p["methods"][key]
-        margin = m.get("aligned_margin_symmetric")
-        rows.append([name, num(m["mean_palette_distance"]), num(m["mean_symmetric_distance"]),
-                     f"{num(margin['absolute'])} ({ci(margin['ci95'])})" if margin else "",
-                     pct(margin["aligned_better_share"], 0) if margin else ""])
+    test, dev, split = p["test"], p["development"], p["split"]
+    header = ["method", "test: symmetric (95% CI)", "test: aligned's margin (95% CI), aligned nearer in",
+              "development: symmetric (95% CI)", "development: margin, nearer in"]
+    per_part = photo_rows({side: p[side]["methods"] for side in ("test", "development")})
+    whole = photo_rows(p["whole_object_measure"])
     return section(
         "Colorize from a photo", "make eval-colorize", "colorize",
-        f"{p['cases']} IKEA crops (research photos, not shipped) are each colorized onto a held-out model of their "
-        "category and rendered from the chosen view; per photo part, the photo's pixels under the aligned render "
-        f"against the render's. {p['found']} of {p['tried']} photos were found, median best-view IoU "
-        f"{num(p['median_iou'], 2)}, {p['low_confidence_cases']} under the fit threshold.",
-        table(["method", "photo to render", "symmetric", "aligned's margin (95% CI)", "aligned nearer in"], rows)
-        + ["", f"Role assignment on {match['objects']} test renders whose truth is known: the matching with the "
-           f"aligned view is exactly right for {pct(match['exact_share'])}, area and layout alone for "
-           f"{pct(match['area_layout_exact'])}.", "",
-           f"![The photo contact sheet]({Path(p['contact_sheet']).relative_to('docs')})", "",
-           "Photo, mask read with each role's pixels tinted, aligned label view, aligned result, flat dominant "
-           "colour: the four worst, four middle and four best photos by the aligned view's margin."])
+        f"IKEA crops (research photos, not shipped) are each colorized onto a held-out model of their category. "
+        f"The crops are split once, by product and by room photo, into a sealed test set ({split['crops']['test']} "
+        f"crops of {split['rooms']['test']} room photos) and a development set ({split['crops']['development']} "
+        f"crops; {split['crops']['excluded']} left out: they share a room photo with the other side or were "
+        f"studied before the split); `{split['file']}` records each photo's side by its sha256 and how it was made. "
+        "Method work looks at development only; the test figures are the ones to quote. "
+        f"Test: {test['found']} of {test['tried']} photos found, median best-view IoU {num(test['median_iou'], 2)}, "
+        f"{test['low_confidence_cases']} under the fit threshold; development: {dev['found']} of {dev['tried']}, "
+        f"{num(dev['median_iou'], 2)}, {dev['low_confidence_cases']}.",
+        [f"**Per-part measure.** {sentence(p['measure']['per_part'])}", "", *table(header, per_part), "",
+         f"**Whole-object measure.** {sentence(p['measure']['whole_object'])}", "", *table(header, whole), "",
+         "Distances are equation 2 in CIELAB, the mean of both directions (lower is nearer); a margin is the "
+         "method's distance minus the aligned view's (positive: the aligned view is nearer).", "",
+         f"Role assignment on {match['objects']} test renders whose truth is known: the matching with the "
+         f"aligned view is exactly right for {pct(match['exact_share'])}, area and layout alone for "
+         f"{pct(match['area_layout_exact'])}.", "",
+         f"![The photo contact sheet]({Path(p['contact_sheet']).relative_to('docs')})", "",
+         "Development photos only: photo, mask read with each role's pixels tinted, aligned label view, aligned "
+         "result, flat dominant colour: the four worst, four middle and four best photos by the aligned view's "
+         "margin."])
 
 
 def photo_match(r) -> list:
@@ -358,7 +387,7 @@ def headline(reports: dict) -> str:
     shipped = "local+global+context"
     sh3d, kenney = seg["sources"]["sh3d"], seg["sources"]["kenney_furniture_kit"]
     psb_figures = reports["psb"]
-    photo = c["photo"]["methods"]
+    photo = c["photo"]["test"]["methods"]
     theme_m = t["methods"]
     writes = b["recommend_write_scene_s"].values()
     seg_link = link("make eval-seg", "Segmentation")
@@ -375,7 +404,7 @@ def headline(reports: dict) -> str:
          f"{num(c['methods']['paper']['mean_palette_distance'])} "
          f"({num(c['methods']['whole_object']['mean_palette_distance'])})",
          link("make eval-colorize", "Colorize by image")],
-        ["colorize from a photo: distance to the photo (its dominant colour)",
+        ["colorize from a photo, sealed test photos: distance to the photo (its dominant colour)",
          f"{num(photo['aligned']['mean_symmetric_distance'])} "
          f"({num(photo['flat_dominant']['mean_symmetric_distance'])})",
          link("make eval-colorize", "Colorize from a photo")],
