@@ -5,7 +5,9 @@
 does what "Colorize by image" does for one object (section 4 of the paper):
 the image-guided segmentation gives every connected component one of the
 image object's parts, every part gets the swatch of its material category
-nearest the part's palette (the other M-1 kept as alternatives), and the
+(the class the model's own materials say, where they say one for most of
+the part: core/evidence.py) nearest the part's palette (the other M-1 kept
+as alternatives), and the
 object gets one material slot per part. The operators (and the headless
 tools) use the two halves separately, so that every object of an action is
 checked and planned before any of them is changed:
@@ -32,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import evidence as model_evidence
 from ..core import part_swatches
 from ..core import photo_match, roles
 from ..core import segmentation as core_segmentation
@@ -163,6 +166,7 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
         component_part = np.array([role_part.get(seg.roles[r], largest) for r in seg.component_role], dtype=np.int64)
     if written is not None:
         resolved = _with_palettes_of(resolved, written)
+    resolved = _with_designer_classes(resolved, seg, component_part)
     if resolved.id.startswith(USER_PHOTO):
         plans = photo_plans(resolved, library, randomize=randomize, seed=seed, space=space)
     else:
@@ -175,6 +179,18 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
     plan = ObjectPlan(obj.name, category, resolved, np.asarray(polygon_component, dtype=np.int64), component_part,
                       area, plans, note, fallback, unusable, confidence, match_confidence)
     return _without_empty_parts(plan)
+
+
+def _with_designer_classes(image_object, seg, component_part):
+    """The image object with each part's material class the model's own materials say, where they say one
+    for most of the part (core/evidence.part_classes): a real oak frame is wood, never recoloured as paint."""
+    if seg.evidence is None:
+        return image_object
+    classes = model_evidence.part_classes(seg.evidence, component_part, seg.component_area, len(image_object.parts))
+    if not any(classes):
+        return image_object
+    return replace(image_object, parts=tuple(replace(p, material_category=c) if c else p
+                                             for p, c in zip(image_object.parts, classes)))
 
 
 def _with_palettes_of(resolved, written):

@@ -5,7 +5,8 @@ a room share one geometry), so what reading and segmenting a mesh gives is
 kept: the triangles per mesh datablock, found again only while the mesh's
 positions, corners and triangulation are equal to the ones read (three raw
 attribute reads, far cheaper than reading the triangles), and the
-segmentation per geometry, scale, category, image parts and classifiers.
+segmentation per geometry, scale, what its materials say (bridge/evidence.py),
+category, image parts and classifiers.
 Both are what reading and segmenting again would give, so they change no
 result.
 """
@@ -19,6 +20,7 @@ import numpy as np
 
 from ..core import roles, segmentation, single_piece
 from ..core.face_labels import FaceLabelError
+from . import evidence as bridge_evidence
 from .cache import load_cached
 from .mesh import positions_and_corners
 
@@ -158,19 +160,21 @@ def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[se
     scale = _scale(obj)
     classifiers = classifiers if classifiers is not None else get_classifiers()
     face_classifiers = get_face_classifiers()
-    key = (geometry.digest, scale.tobytes(), category, None if parts is None else tuple(tuple(p) for p in parts),
-           id(classifiers), id(face_classifiers))
+    evidence = bridge_evidence.object_evidence(obj, geometry.tri_polygon)
+    key = (geometry.digest, scale.tobytes(), evidence.digest(), category,
+           None if parts is None else tuple(tuple(p) for p in parts), id(classifiers), id(face_classifiers))
     found = _segmentations.get(key)
     # The classifier sets are kept in the entry, so their ids cannot be another set's.
     if found is not None and found[0] is classifiers and found[1] is face_classifiers:
         _segmentations.move_to_end(key)
         return found[2], found[3]
     result = segmentation.segment(geometry.vertices * scale, geometry.triangles, category, classifiers,
-                                  parts=parts, cache=feature_cache(), face_classifiers=face_classifiers)
+                                  parts=parts, cache=feature_cache(), face_classifiers=face_classifiers,
+                                  evidence=evidence)
     polygon_component = np.zeros(len(obj.data.polygons), dtype=np.int64)
     polygon_component[geometry.tri_polygon] = result.tri_component
     for array in (polygon_component, result.tri_component, result.component_area, result.role_scores,
-                  result.component_role, result.component_part, result.confidence):
+                  result.component_role, result.component_part, result.confidence, result.glass):
         if isinstance(array, np.ndarray):
             array.setflags(write=False)
     _remember(_segmentations, key, (classifiers, face_classifiers, result, polygon_component), SEGMENT_CAPACITY)

@@ -7,8 +7,10 @@ are Principled BSDF inputs.
 
 from __future__ import annotations
 
+import json
 import re
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -23,59 +25,33 @@ class MaterialCategory:
     transmission: float = 0.0
     coat: float = 0.0
     tile_size_m: float = 1.0  # real-world width of one swatch when nothing better is known
-    keywords: tuple = field(default=())
+    keywords: tuple = field(default=())  # prefixes of words that name the category
+    whole_words: frozenset = frozenset()  # words that name it only as a whole word (short ones: "ek", "tra")
     # See RECOLOURABLE below.
     recolourable: bool = False
 
 
-# Keywords are matched as word prefixes in material, texture and group names,
-# in the languages the Sweet Home 3D designers used (en, es, fr, it, de, pt).
+# The words that name each category, in the languages furniture files come in,
+# are kept in material_words.json beside this file (see its "about").
+WORDS_FILE = Path(__file__).with_name("material_words.json")
+_VOCABULARY = json.loads(WORDS_FILE.read_text(encoding="utf-8"))["classes"]
+
 CATEGORIES = (
-    MaterialCategory("wood", "Wood", 0.55, coat=0.1, tile_size_m=1.0,
-                     keywords=("wood", "madera", "bois", "legno", "holz", "oak", "roble", "walnut", "nogal",
-                               "pine", "pino", "cherry", "beech", "haya", "maple", "teak", "mahogany", "plank",
-                               "parquet", "parquet", "veneer", "chipboard", "plywood", "bamboo", "cork", "tatami",
-                               "timber", "wenge", "birch", "madeira")),
-    MaterialCategory("fabric", "Fabric", 0.9, sheen=0.6, tile_size_m=0.5,
-                     keywords=("fabric", "tela", "tissu", "tessuto", "stoff", "cloth", "textil", "linen", "cotton",
-                               "algodon", "velvet", "terciopelo", "cushion", "cojin", "coussin", "cuscino", "pillow",
-                               "almohad", "oreiller", "sheet", "sabana", "drap", "lenzuol", "blanket", "manta",
-                               "duvet", "quilt", "edredon", "curtain", "cortina", "rideau", "tenda", "upholster",
-                               "tapiz", "wool", "lana", "denim", "silk", "seda")),
-    MaterialCategory("leather", "Leather", 0.45, coat=0.2, tile_size_m=0.5,
-                     keywords=("leather", "cuero", "piel", "cuir", "pelle", "leder", "couro", "skai")),
-    MaterialCategory("metal", "Metal", 0.3, metallic=1.0, tile_size_m=0.5,
-                     keywords=("metal", "steel", "acero", "acier", "acciaio", "stahl", "chrome", "cromo", "iron",
-                               "hierro", "ferro", "eisen", "alumin", "brass", "laton", "bronze", "bronce",
-                               "copper", "cobre", "gold", "oro", "silver", "plata", "inox", "nickel", "zinc",
-                               "foil", "rust", "diamondplate", "corrugated", "chainmail")),
-    MaterialCategory("stone", "Stone / marble", 0.35, tile_size_m=1.0,
-                     keywords=("marble", "marmol", "marbre", "marmo", "granite", "granito", "stone", "piedra",
-                               "pierre", "pietra", "stein", "onyx", "travertin", "terrazzo", "slate", "pizarra",
-                               "quartz", "cuarzo", "rock")),
-    MaterialCategory("tile", "Tile", 0.25, coat=0.3, tile_size_m=1.0,
-                     keywords=("tile", "azulejo", "baldosa", "carrelage", "piastrell", "fliese", "mosaic",
-                               "mosaico", "ceramic", "ceramica", "porcelain", "porcelana", "terracotta",
-                               "glazed")),
-    MaterialCategory("carpet", "Carpet / rug", 1.0, sheen=0.3, tile_size_m=1.0,
-                     keywords=("carpet", "alfombra", "tapis", "tappeto", "teppich", "rug", "moqueta", "felpudo")),
-    MaterialCategory("plastic", "Plastic", 0.4, tile_size_m=0.5,
-                     keywords=("plastic", "plastico", "plastique", "plastica", "kunststoff", "rubber", "goma",
-                               "caucho", "vinyl", "acrylic", "acrilico", "pvc", "lacquer", "laca")),
-    MaterialCategory("glass", "Glass", 0.05, transmission=1.0, tile_size_m=1.0,
-                     keywords=("glass", "vidrio", "cristal", "verre", "vetro", "glas", "mirror", "espejo",
-                               "miroir", "specchio", "spiegel", "window", "ventana")),
-    MaterialCategory("paint", "Paint / plaster", 0.7, tile_size_m=2.0,
-                     keywords=("paint", "pintura", "peinture", "vernice", "farbe", "plaster", "yeso", "platre",
-                               "intonaco", "putz", "stucco", "estuco", "wall", "pared", "parete", "wand",
-                               "ceiling", "techo", "plafond", "soffitto", "clay", "arcilla")),
-    MaterialCategory("wallpaper", "Wallpaper", 0.8, tile_size_m=0.7,
-                     keywords=("wallpaper", "papel pintado", "papier peint", "carta da parati", "paper",
-                               "papel", "papier", "carta", "cardboard", "carton")),
-    MaterialCategory("concrete", "Concrete / brick", 0.85, tile_size_m=2.0,
-                     keywords=("concrete", "hormigon", "beton", "cemento", "cement", "brick", "ladrillo", "brique",
-                               "mattone", "ziegel")),
+    MaterialCategory("wood", "Wood", 0.55, coat=0.1, tile_size_m=1.0),
+    MaterialCategory("fabric", "Fabric", 0.9, sheen=0.6, tile_size_m=0.5),
+    MaterialCategory("leather", "Leather", 0.45, coat=0.2, tile_size_m=0.5),
+    MaterialCategory("metal", "Metal", 0.3, metallic=1.0, tile_size_m=0.5),
+    MaterialCategory("stone", "Stone / marble", 0.35, tile_size_m=1.0),
+    MaterialCategory("tile", "Tile", 0.25, coat=0.3, tile_size_m=1.0),
+    MaterialCategory("carpet", "Carpet / rug", 1.0, sheen=0.3, tile_size_m=1.0),
+    MaterialCategory("plastic", "Plastic", 0.4, tile_size_m=0.5),
+    MaterialCategory("glass", "Glass", 0.05, transmission=1.0, tile_size_m=1.0),
+    MaterialCategory("paint", "Paint / plaster", 0.7, tile_size_m=2.0),
+    MaterialCategory("wallpaper", "Wallpaper", 0.8, tile_size_m=0.7),
+    MaterialCategory("concrete", "Concrete / brick", 0.85, tile_size_m=2.0),
 )
+CATEGORIES = tuple(replace(c, keywords=tuple(_VOCABULARY[c.name]["prefixes"]),
+                           whole_words=frozenset(_VOCABULARY[c.name]["words"])) for c in CATEGORIES)
 
 # Which categories come in any colour. A recolourable swatch gives the surface
 # its texture (weave, grain, light and dark detail) and is written in the
@@ -87,8 +63,8 @@ CATEGORIES = (
 # metal, concrete and brick, tile (fired clay and glazes, 199 real ones from
 # beige to blue) and glass; they take the nearest real swatch and move only a
 # little, inside the colours their category's swatches span.
-RECOLOURABLE = ("fabric", "leather", "carpet", "wallpaper", "paint", "plastic")
-NATURAL = ("wood", "stone", "metal", "tile", "concrete", "glass")
+RECOLOURABLE = tuple(name for name, entry in _VOCABULARY.items() if entry["recolourable"])
+NATURAL = tuple(name for name, entry in _VOCABULARY.items() if not entry["recolourable"])
 
 CATEGORIES = tuple(replace(c, recolourable=c.name in RECOLOURABLE) for c in CATEGORIES)
 BY_NAME = {c.name: c for c in CATEGORIES}
@@ -110,8 +86,13 @@ def _words(text: str) -> list[str]:
 
 
 def _strip_accents(word: str) -> str:
-    table = str.maketrans("áàâäãéèêëíìîïóòôöõúùûüñç", "aaaaaeeeeiiiiooooouuuunc")
+    table = str.maketrans("áàâäãåéèêëíìîïóòôöõøúùûüñç", "aaaaaaeeeeiiiioooooouuuunc")
     return word.translate(table)
+
+
+def name_words(text: str) -> tuple:
+    """The words of a name as the vocabulary reads them: camelCase split, lower case, accents removed."""
+    return tuple(_strip_accents(w) for w in _words(text))
 
 
 def guess_from_names(*names: str) -> str | None:
@@ -124,13 +105,16 @@ def guess_from_names(*names: str) -> str | None:
     for text in names:
         if not text:
             continue
-        words = [_strip_accents(w) for w in _words(text)]
+        words = name_words(text)
         joined = " ".join(words)
         best, best_len = None, 0
         for cat in CATEGORIES:
             for key in cat.keywords:
                 hit = key in joined if " " in key else any(w.startswith(key) for w in words)
                 if hit and len(key) > best_len:
+                    best, best_len = cat.name, len(key)
+            for key in cat.whole_words.intersection(words):
+                if len(key) > best_len:
                     best, best_len = cat.name, len(key)
         if best:
             return best

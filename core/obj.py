@@ -47,6 +47,10 @@ class ObjMesh:
     tri_texcoords: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), dtype=np.int64))
     tri_face: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # (F,) the file's face, in order
     n_faces: int = 0  # faces ("f" lines) in the file, including ones that made no triangle
+    # What read_obj could not read of the MTL files: named ones that are not there (notes) and ones
+    # that are there but are no MTL text (errors); the materials are then the default grey.
+    mtl_notes: list = field(default_factory=list)
+    mtl_errors: list = field(default_factory=list)
 
     @property
     def material_names(self) -> list:
@@ -134,6 +138,16 @@ def parse_mtl(text: str) -> dict:
 
 def read_mtl(path) -> dict:
     return parse_mtl(decode_text(Path(path).read_bytes()))
+
+
+def mtl_problem(path) -> str | None:
+    """Why an MTL file is not one (binary data, or text that defines no material); None when it is."""
+    data = Path(path).read_bytes()
+    if b"\0" in data:
+        return f"{Path(path).name} is not an MTL text file (it holds binary data)"
+    if not parse_mtl(decode_text(data)) and any(not line.startswith("#") for line in _logical_lines(decode_text(data))):
+        return f"{Path(path).name} defines no material (no newmtl line)"
+    return None
 
 
 class _Indexer:
@@ -300,13 +314,22 @@ def read_obj(path, extra_mtl: list | tuple = ()) -> ObjMesh:
     path = Path(path)
     text = decode_text(path.read_bytes())
     materials: dict = {}
+    notes, errors = [], []
     for extra in extra_mtl:
         materials.update(read_mtl(extra))
     for value in re.findall(r"^mtllib[ \t]+(.+?)\s*$", text, flags=re.MULTILINE):
         for mtl in _split_mtllib(value, path.parent):
-            if mtl.is_file():
-                materials.update(read_mtl(mtl))
-    return parse_obj(text, materials)
+            if not mtl.is_file():
+                notes.append(f"{mtl.name} (the OBJ's mtllib) not found: its materials read as default grey")
+                continue
+            problem = mtl_problem(mtl)
+            if problem:
+                errors.append(problem)
+                continue
+            materials.update(read_mtl(mtl))
+    mesh = parse_obj(text, materials)
+    mesh.mtl_notes, mesh.mtl_errors = notes, errors
+    return mesh
 
 
 def resolve_texture(texture: str | None, folder) -> Path | None:

@@ -29,6 +29,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from . import components, mesh_features, roles, single_piece
+from . import evidence as model_evidence
 from .errors import ColorizerError
 from .face_labels import FaceLabelError
 from .jointboost import JointBoost
@@ -408,6 +409,9 @@ class Segmentation:
     component_part: np.ndarray | None  # (C,) index into parts
     confidence: np.ndarray       # (C,) winning score's share of the component's total
     note: str                    # how the labels were obtained (classifier or fallback)
+    # What the file's materials say of each component (core/evidence.py); None: the file says nothing.
+    evidence: model_evidence.ComponentEvidence | None = None
+    glass: np.ndarray | None = None  # (C,) bool: components that are glass because their material is transparent
 
     def component_labels(self) -> list[str]:
         if self.parts is None:
@@ -431,7 +435,8 @@ def z_up(vertices, up: str = "z") -> np.ndarray:
 
 def segment(vertices, triangles, category: str, classifiers: ClassifierSet | None, *, parts=None,
             tri_component=None, component_group=None, up: str = "z", cache: FeatureCache | None = None,
-            seed: int = 0, face_classifiers: single_piece.FaceClassifierSet | None = None) -> Segmentation:
+            seed: int = 0, face_classifiers: single_piece.FaceClassifierSet | None = None,
+            evidence: model_evidence.ModelEvidence | None = None) -> Segmentation:
     """Segments a mesh into its category's roles, and into an image object's `parts` when given.
 
     Any unit: the features are relative to the object's size. `up` is the
@@ -449,6 +454,13 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
     label (core/single_piece.py); the note says so. Those pieces' role_scores
     are their faces' mean per-face probabilities, and their role (or part)
     is the graph cut's.
+
+    `evidence`: what the file's materials say (core/evidence.py). Where it says
+    something, components are cut at material boundaries (unless
+    `tri_component` is given), same-material components are the structure
+    groups, and a component of a transparent material (or one named glass) is the role `glass`
+    in every category that has it. Where it says nothing (one default
+    material), the result is the same as without it.
     """
     try:
         category_roles = roles.category(category).roles
@@ -456,6 +468,14 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
         raise SegmentationError(str(exc.args[0])) from None
     classifier = classifiers.for_category(category) if classifiers else None
     vertices, triangles = clean_mesh(z_up(vertices, up) if len(np.shape(vertices)) == 2 else vertices, triangles)
+    if evidence is not None and not evidence.says_something:
+        evidence = None
+    if evidence is not None:
+        if np.shape(evidence.tri_material) != (len(triangles),):
+            raise SegmentationError("the material list must have one entry per face")
+        if tri_component is None:
+            tri_component, by_material, _ = structure_components(vertices, triangles, evidence.tri_material)
+            component_group = by_material if component_group is None else component_group
     if classifier is None:
         if tri_component is None:
             tri_component = components.triangle_components(vertices, triangles)
@@ -496,6 +516,16 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
         scores = grown
         note += (f"; component {big} ({share:.0%} of the area) labelled face by face into "
                  f"{len(split.new_components)} part{'s' if len(split.new_components) != 1 else ''}")
+    per_component = glass = None
+    if evidence is not None:
+        per_component = model_evidence.component_evidence(evidence, tri_component, len(component_area))
+        glass = model_evidence.glass_components(per_component, category_roles)
+        if parts is not None and not any("glass" in p for p in parts):
+            glass[:] = False  # the image has no glass part to give them: the vote decides
+        if glass.any():
+            scores = scores.copy()
+            scores[glass] = 0.0
+            scores[glass, category_roles.index("glass")] = 1.0
     component_role = scores.argmax(axis=1)
     chosen, component_part = scores, None
     if parts is not None:
@@ -505,13 +535,17 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
     confidence = np.divide(chosen.max(axis=1), total, out=np.zeros(len(total)), where=total > 0)
     if split is not None:
         # The cut's label wins over the pieces' mean probabilities: smoothing may have outvoted them.
-        new = split.new_components
-        confidence[new] = split.confidence
+        new = np.asarray(split.new_components)
+        keep = ~glass[new] if glass is not None else np.ones(len(new), dtype=bool)  # transparent stays glass
+        new = new[keep]
+        confidence[new] = split.confidence[keep]
         if parts is None:
-            component_role[new] = split.label
+            component_role[new] = split.label[keep]
         else:
-            component_part[new] = split.label
-            mask = membership[:, split.label].T > 0  # (pieces, roles): the roles of each piece's part
-            component_role[new] = np.where(mask, split.role_scores, -np.inf).argmax(axis=1)
+            component_part[new] = split.label[keep]
+            mask = membership[:, split.label[keep]].T > 0  # (pieces, roles): the roles of each piece's part
+            component_role[new] = np.where(mask, split.role_scores[keep], -np.inf).argmax(axis=1)
+    if glass is not None and glass.any():
+        note += f"; {int(glass.sum())} component{'s' if glass.sum() != 1 else ''} of transparent or glass material: glass"
     return Segmentation(category_roles, tri_component, component_area, scores, component_role, parts,
-                        component_part, confidence, note)
+                        component_part, confidence, note, per_component, glass)

@@ -1,0 +1,128 @@
+"""The evidence of a Blender object's own materials (glTF, FBX, .blend, imported OBJ): core/evidence.py's.
+
+Per material slot: its name, the Principled BSDF's base colour, alpha,
+transmission and metallic, and the image texture that feeds the base colour
+(its palette and kind, from its pixels). An object the colorizer has written
+to is read from the materials it had before (the recorded originals), so its
+own swatches are never taken for the designer's.
+"""
+
+import numpy as np
+
+from ..core import evidence as core_evidence
+from ..core.errors import PaletteError
+from ..core.recolour import linear_to_srgb
+from .materials import ORIGINAL_INDEX_ATTRIBUTE, node_tree
+
+# Texture evidence per image, by what identifies its pixels: reading and clustering them costs ~50 ms.
+_textures: dict = {}
+TEXTURE_CAPACITY = 256
+
+
+def _designer_materials(obj) -> tuple[list, np.ndarray]:
+    """(material per slot, slot of each polygon) as the designer left them."""
+    mesh = obj.data
+    indices = np.empty(len(mesh.polygons), dtype=np.int32)
+    state = getattr(obj, "fcol", None)
+    attr = mesh.attributes.get(ORIGINAL_INDEX_ATTRIBUTE)
+    if state is not None and state.has_originals and attr is not None:
+        attr.data.foreach_get("value", indices)
+        slots = [item.material if item.link == "OBJECT" else item.data_material for item in state.originals]
+    else:
+        mesh.polygons.foreach_get("material_index", indices)
+        slots = [slot.material for slot in obj.material_slots]
+    if not slots:
+        slots = [None]
+    return slots, np.clip(indices, 0, len(slots) - 1)
+
+
+def _principled(material):
+    tree = node_tree(material)
+    if tree is None:
+        return None
+    output = next((n for n in tree.nodes if n.type == "OUTPUT_MATERIAL" and n.is_active_output), None)
+    found = [n for n in tree.nodes if n.type == "BSDF_PRINCIPLED"]
+    if output is not None and output.inputs["Surface"].is_linked:
+        linked = output.inputs["Surface"].links[0].from_node
+        if linked.type == "BSDF_PRINCIPLED":
+            return linked
+    return found[0] if found else None
+
+
+def _base_color_image(material, bsdf):
+    """The image feeding the base colour (through any colour nodes), else the material's first image."""
+    if bsdf is not None:
+        stack, seen = [bsdf.inputs["Base Color"]], set()
+        while stack:
+            socket = stack.pop()
+            for link in socket.links if socket.is_linked else ():
+                node = link.from_node
+                if node.as_pointer() in seen:
+                    continue
+                seen.add(node.as_pointer())
+                if node.type == "TEX_IMAGE" and node.image is not None:
+                    return node.image
+                stack.extend(i for i in node.inputs if i.is_linked)
+    tree = node_tree(material)
+    images = [n.image for n in tree.nodes if n.type == "TEX_IMAGE" and n.image is not None] if tree else []
+    return images[0] if images else None
+
+
+def _input(bsdf, name: str, default: float) -> float:
+    socket = bsdf.inputs.get(name) if bsdf is not None else None
+    return float(socket.default_value) if socket is not None and not socket.is_linked else default
+
+
+def _texture(image) -> tuple:
+    """(palette, kind) of an image's pixels; (None, None) when it has none (a missing file)."""
+    key = (image.as_pointer(), image.filepath, tuple(image.size), image.is_dirty)
+    if key in _textures:
+        return _textures[key]
+    result = (None, None)
+    try:
+        width, height = image.size
+        if width * height > 0 and image.has_data:
+            pixels = np.empty(width * height * image.channels, dtype=np.float32)
+            image.pixels.foreach_get(pixels)
+            pixels = pixels.reshape(height, width, image.channels)
+            step = max(1, int(np.ceil(max(width, height) / core_evidence.KIND_SIDE)))
+            pixels = pixels[::step, ::step]
+            if image.channels >= 3:
+                rgb = pixels[..., :3]
+                if image.is_float:  # float buffers hold linear light
+                    rgb = linear_to_srgb(rgb)
+                result = core_evidence.texture_evidence(rgb)
+    except (PaletteError, RuntimeError, ValueError):
+        result = (None, None)  # an image that does not load says nothing; the panel does not refuse for it
+    if len(_textures) >= TEXTURE_CAPACITY:
+        _textures.pop(next(iter(_textures)))
+    _textures[key] = result
+    return result
+
+
+def material_evidence(material) -> core_evidence.MaterialEvidence:
+    if material is None:
+        return core_evidence.MaterialEvidence("")
+    bsdf = _principled(material)
+    if bsdf is not None and not bsdf.inputs["Base Color"].is_linked:
+        color = tuple(float(c) for c in linear_to_srgb(np.array(bsdf.inputs["Base Color"].default_value[:3])))
+    elif bsdf is None:
+        color = tuple(float(c) for c in linear_to_srgb(np.array(material.diffuse_color[:3])))
+    else:
+        color = None
+    alpha = _input(bsdf, "Alpha", float(material.diffuse_color[3]) if bsdf is None else 1.0)
+    image = _base_color_image(material, bsdf)
+    palette, kind = _texture(image) if image is not None else (None, None)
+    return core_evidence.MaterialEvidence(
+        material.name, opacity=alpha, transmission=_input(bsdf, "Transmission Weight", 0.0),
+        metallic=_input(bsdf, "Metallic", 0.0), color=color,
+        texture=(image.filepath or image.name) if image is not None else None,
+        texture_palette=palette, texture_kind=kind)
+
+
+def object_evidence(obj, tri_polygon) -> core_evidence.ModelEvidence:
+    """The evidence of a mesh object; `tri_polygon`: the polygon of each loop triangle (bridge/segment.py)."""
+    slots, polygon_slot = _designer_materials(obj)
+    return core_evidence.ModelEvidence(tuple(material_evidence(m) for m in slots),
+                                       polygon_slot[np.asarray(tri_polygon)].astype(np.int64),
+                                       (obj.name,), None)

@@ -1,0 +1,289 @@
+"""What a model file says about its own parts: materials, transparency, textures and names.
+
+A designer's file names its materials ("Translucent_Glass_Gray", "Eiche",
+"chrome"), marks glass transparent (OBJ `d`/`Tr`, a Principled alpha or
+transmission) and paints wood with a grain texture. Two readers gather it
+into a ModelEvidence, one material per index and a material index per
+triangle: `from_obj` for an OBJ and its MTL (core/obj.py), and
+bridge/evidence.py for the materials of a Blender object (glTF, FBX, .blend).
+`component_evidence` turns either into the same per-component arrays, which
+segmentation (core/segmentation.py) and the output use.
+
+A file that says nothing (one default grey material, `Material.001`) has
+`says_something` False and changes no segmentation.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import materials
+from .errors import ColorizerError, PaletteError
+from .palette import Palette, extract_palette
+
+# Below this opacity (OBJ d, 1 - Tr, a Principled alpha) a material is glass-like; the glass of the
+# library's tables is written with d 0.0 to 0.5, tinted plastic with 0.7 and more.
+TRANSPARENT_BELOW = 0.6
+TRANSMISSIVE_FROM = 0.5  # a Principled transmission weight this high is glass as well
+METALLIC_FROM = 0.5
+TEXTURE_KINDS = ("grain", "weave", "flat")
+# Texture kind: a luminance spread (standard deviation, 0-1) below FLAT_SPREAD is a flat colour; above it a
+# texture whose gradients mostly share one direction (coherence of the structure tensor) is grain, the rest
+# (crossing threads, speckle) weave. Set on the Sweet Home 3D library's textures by their material names: of
+# 66 wood textures 56 read grain, of 15 fabric ones 11 weave (tests/test_evidence.py checks two of each).
+FLAT_SPREAD = 0.012
+GRAIN_COHERENCE = 0.35
+KIND_SIDE = 256  # textures are judged on at most this many pixels a side
+# Names exporters give a material nobody named: they say nothing about what it is.
+_GENERIC = re.compile(r"^(|default|material|mat|none|no ?name|untitled|unnamed|defaultmaterial|default ?material|"
+                      r"lambert|phong|blinn|standard|surface|initialshadinggroup|wire|color|colour|"
+                      r"flgrey|white|grey|gray|black)$")
+_NUMBERS = re.compile(r"^[\d ._#-]+|([ ._#-]*\d+)+$")  # '15 - Default', 'Material.001', 'wire_088199225' 
+
+
+class EvidenceError(ColorizerError):
+    """A model file whose materials or textures cannot be read."""
+
+
+@dataclass(frozen=True)
+class MaterialEvidence:
+    name: str
+    opacity: float = 1.0          # 1 opaque, 0 fully transparent
+    transmission: float = 0.0
+    metallic: float = 0.0
+    color: tuple | None = None    # sRGB 0-1 base colour as written; None: none written
+    texture: str | None = None    # the colour texture's file name
+    texture_palette: Palette | None = None
+    texture_kind: str | None = None  # grain, weave or flat; None: no pixels read
+
+    @property
+    def transparent(self) -> bool:
+        return self.opacity < TRANSPARENT_BELOW or self.transmission >= TRANSMISSIVE_FROM
+
+    @property
+    def named(self) -> bool:
+        """Whether the name is the designer's, not an exporter's default ('Material.001', 'default')."""
+        return not _GENERIC.match(_NUMBERS.sub("", self.name.strip()).strip(" ._-").lower())
+
+    @property
+    def tokens(self) -> tuple:
+        """The name's words, lower case and without accents (what the vocabulary is matched on)."""
+        return materials.name_words(self.name) if self.named else ()
+
+    @property
+    def material_class(self) -> str | None:
+        """What the material says it is (core/materials.py categories); None where it says nothing."""
+        if self.transparent:
+            return "glass"
+        texture_stem = Path(self.texture.replace("\\", "/")).stem if self.texture else None
+        by_name = materials.guess_from_names(texture_stem, self.name if self.named else None)
+        if by_name:
+            return by_name
+        if self.metallic >= METALLIC_FROM:
+            return "metal"
+        if self.texture_kind == "grain" and self.texture_palette is not None and \
+                materials.looks_like_wood(self.texture_palette.colors[0]):
+            return "wood"
+        return None
+
+    @property
+    def says_something(self) -> bool:
+        return (self.named or self.transparent or self.texture is not None or self.metallic >= METALLIC_FROM)
+
+    def used(self) -> tuple:
+        """What of this material is evidence, in words (the output's per-part `evidence`)."""
+        out = []
+        if self.named:
+            out.append(f"material {self.name!r}")
+        if self.opacity < TRANSPARENT_BELOW:
+            out.append(f"transparent (opacity {self.opacity:.2f})")
+        elif self.transmission >= TRANSMISSIVE_FROM:
+            out.append(f"transmissive ({self.transmission:.2f})")
+        if self.metallic >= METALLIC_FROM:
+            out.append(f"metallic {self.metallic:.2f}")
+        if self.texture:
+            kind = f", {self.texture_kind}" if self.texture_kind else ""
+            out.append(f"texture {Path(self.texture.replace(chr(92), '/')).name}{kind}")
+        cls = self.material_class
+        if cls is not None:
+            out.append(f"class {cls} ({'recolourable' if cls in materials.RECOLOURABLE else 'natural'})")
+        return tuple(out)
+
+    def as_json(self) -> dict:
+        return {"name": self.name, "opacity": round(float(self.opacity), 3),
+                "transmission": round(float(self.transmission), 3), "metallic": round(float(self.metallic), 3),
+                "color": None if self.color is None else [round(float(c), 4) for c in self.color],
+                "texture": self.texture, "texture_kind": self.texture_kind,
+                "texture_palette": None if self.texture_palette is None else self.texture_palette.to_json(),
+                "transparent": self.transparent, "material_class": self.material_class}
+
+
+@dataclass(frozen=True)
+class ModelEvidence:
+    materials: tuple              # MaterialEvidence per material index
+    tri_material: np.ndarray      # (F,) material index of each triangle
+    groups: tuple = ()            # group / object names
+    tri_group: np.ndarray | None = None  # (F,) index into groups; None: one
+    notes: tuple = field(default=())     # what could not be read (a missing .mtl), in words
+
+    @property
+    def says_something(self) -> bool:
+        return any(m.says_something for m in self.materials)
+
+    def digest(self) -> str:
+        """Identifies the evidence (for caches of segmentations)."""
+        h = hashlib.blake2b(digest_size=16)
+        h.update(repr([m.as_json() for m in self.materials]).encode())
+        h.update(np.ascontiguousarray(self.tri_material, dtype=np.int64).tobytes())
+        return h.hexdigest()
+
+    def as_json(self) -> dict:
+        return {"materials": [m.as_json() for m in self.materials], "says_something": self.says_something,
+                "notes": list(self.notes)}
+
+
+@dataclass(frozen=True)
+class ComponentEvidence:
+    """Per component: its material and what that material says."""
+
+    material: np.ndarray          # (C,) material index (the one of most of its triangles)
+    transparent: np.ndarray       # (C,) bool
+    opacity: np.ndarray           # (C,)
+    color: np.ndarray             # (C, 3) sRGB base colour, NaN where none is written
+    textured: np.ndarray          # (C,) bool
+    texture_kind: tuple           # (C,) grain / weave / flat / None
+    material_class: tuple         # (C,) core/materials.py category or None
+    names: tuple                  # (C,) the material's name
+    group: tuple                  # (C,) the group / object name, "" where none
+    used: tuple                   # (C,) tuple of words: the evidence the component has
+
+
+def component_evidence(evidence: ModelEvidence, tri_component, n_components: int | None = None) -> ComponentEvidence:
+    """The evidence of each component: its material's (the one most of its triangles have) and its group."""
+    tri_component = np.asarray(tri_component, dtype=np.int64)
+    n = int(tri_component.max()) + 1 if n_components is None else int(n_components)
+    material = _majority(evidence.tri_material, tri_component, n, len(evidence.materials))
+    mats = [evidence.materials[k] for k in material]
+    if evidence.tri_group is not None and evidence.groups:
+        group_index = _majority(evidence.tri_group, tri_component, n, len(evidence.groups))
+        group = tuple(evidence.groups[g] for g in group_index)
+    else:
+        group = ("",) * n
+    color = np.array([m.color if m.color is not None else (np.nan,) * 3 for m in mats], dtype=np.float64)
+    return ComponentEvidence(
+        material=material,
+        transparent=np.array([m.transparent for m in mats], dtype=bool),
+        opacity=np.array([m.opacity for m in mats], dtype=np.float64),
+        color=color.reshape(n, 3),
+        textured=np.array([m.texture is not None for m in mats], dtype=bool),
+        texture_kind=tuple(m.texture_kind for m in mats),
+        material_class=tuple(m.material_class for m in mats),
+        names=tuple(m.name for m in mats),
+        group=group,
+        used=tuple(m.used() for m in mats),
+    )
+
+
+def _majority(per_triangle, tri_component, n: int, n_values: int) -> np.ndarray:
+    values = np.asarray(per_triangle, dtype=np.int64)
+    counts = np.zeros((n, max(n_values, 1)), dtype=np.int64)
+    np.add.at(counts, (tri_component, values), 1)
+    return counts.argmax(axis=1)
+
+
+def glass_components(evidence: ComponentEvidence, category_roles: tuple) -> np.ndarray:
+    """(C,) bool: the components that are the role `glass`: their material is transparent or named glass."""
+    if "glass" not in category_roles:
+        return np.zeros(len(evidence.transparent), dtype=bool)
+    return np.array([c == "glass" for c in evidence.material_class], dtype=bool).reshape(-1)
+
+
+# ---------------------------------------------------------------- textures
+
+def texture_kind(pixels) -> str:
+    """grain, weave or flat: what a texture's pixels hold (see FLAT_SPREAD, GRAIN_COHERENCE)."""
+    rgb = np.asarray(pixels, dtype=np.float64)
+    if rgb.ndim != 3 or rgb.shape[0] < 2 or rgb.shape[1] < 2:
+        raise PaletteError("a texture must be an image of at least 2x2 pixels")
+    step = max(1, int(np.ceil(max(rgb.shape[:2]) / KIND_SIDE)))
+    rgb = rgb[::step, ::step, :3]
+    luminance = rgb @ np.array([0.2126, 0.7152, 0.0722])[: rgb.shape[2]] if rgb.shape[2] == 3 else rgb[..., 0]
+    if luminance.std() < FLAT_SPREAD:
+        return "flat"
+    gy, gx = np.gradient(luminance)
+    jxx, jyy, jxy = (gx * gx).mean(), (gy * gy).mean(), (gx * gy).mean()
+    total = jxx + jyy
+    coherence = np.sqrt((jxx - jyy) ** 2 + 4 * jxy ** 2) / total if total > 0 else 0.0
+    return "grain" if coherence >= GRAIN_COHERENCE else "weave"
+
+
+def texture_evidence(pixels) -> tuple:
+    """(palette, kind) of a texture's (H, W, 3 or 4) sRGB pixels."""
+    pixels = np.asarray(pixels)
+    return extract_palette(pixels), texture_kind(pixels[..., :3])
+
+
+# ---------------------------------------------------------------- OBJ + MTL
+
+def from_obj(mesh, folder, read_pixels=None) -> ModelEvidence:
+    """The evidence of an OBJ read by core/obj.py (`folder`: where its MTL and textures are).
+
+    `read_pixels(path)` gives a texture's (H, W, 4) sRGB pixels (bridge/images.py), or raises
+    PaletteError; None: textures are named but their pixels not read (a note says so). A texture the
+    MTL names that is not there is a note; one that is there but does not load is an EvidenceError.
+    """
+    from . import obj as objreader
+
+    folder = Path(folder)
+    notes = list(getattr(mesh, "mtl_notes", ()))
+    out = []
+    for material in mesh.materials:
+        palette = kind = None
+        if material.texture:
+            path = objreader.resolve_texture(material.texture, folder)
+            if path is None:
+                notes.append(f"texture {material.texture} of material {material.name!r} not found")
+            elif read_pixels is None:
+                notes.append(f"texture {path.name} not read (its pixels need Blender's image loader)")
+            else:
+                try:
+                    palette, kind = texture_evidence(read_pixels(path))
+                except PaletteError as exc:
+                    raise EvidenceError(f"texture {path.name} of material {material.name!r} does not load: "
+                                        f"{exc}") from None
+        color = tuple(float(c) for c in material.kd) if material.found else None
+        out.append(MaterialEvidence(material.name if material.found or material.name != "default" else "",
+                                    opacity=float(np.clip(material.opacity, 0.0, 1.0)), color=color,
+                                    texture=material.texture, texture_palette=palette, texture_kind=kind))
+    return ModelEvidence(tuple(out), np.asarray(mesh.tri_material, dtype=np.int64), tuple(mesh.groups),
+                         np.asarray(mesh.tri_group, dtype=np.int64), tuple(notes))
+
+
+# ---------------------------------------------------------------- material class of parts
+
+CLASS_SHARE = 0.5  # a part takes the class the designer's materials give more than this share of its area
+
+
+def part_classes(evidence: ComponentEvidence, component_part, component_area, n_parts: int) -> list:
+    """Per part, the material class the designer's materials say for most of its area, else None.
+
+    So an oak frame stays wood (natural) whatever class the reference image gave that part.
+    """
+    part = np.asarray(component_part, dtype=np.int64)
+    area = np.asarray(component_area, dtype=np.float64)
+    out = []
+    for k in range(n_parts):
+        members = np.flatnonzero(part == k)
+        total = area[members].sum()
+        by_class: dict = {}
+        for c in members:
+            if evidence.material_class[c] is not None:
+                by_class[evidence.material_class[c]] = by_class.get(evidence.material_class[c], 0.0) + area[c]
+        best = max(by_class, key=by_class.get) if by_class else None
+        out.append(best if best is not None and total > 0 and by_class[best] > CLASS_SHARE * total else None)
+    return out
