@@ -148,6 +148,19 @@ def structure_components(vertices, triangles, tri_material=None, tri_group=None)
     return tri_component, comp_material, comp_group
 
 
+def glass_cut(vertices, triangles, evidence) -> np.ndarray | None:
+    """Components cut where glass meets another material (a pane welded to its frame), else None (as today).
+
+    Only glass is cut from the rest: every other component stays the connected piece it is without evidence.
+    """
+    is_glass = np.array([m.material_class == "glass" for m in evidence.materials], dtype=np.int64)
+    tri_glass = is_glass[np.asarray(evidence.tri_material, dtype=np.int64)]
+    if tri_glass.all() or not tri_glass.any():
+        return None
+    tri_component, _, _ = structure_components(vertices, triangles, tri_glass)
+    return tri_component
+
+
 def component_areas(vertices, triangles, tri_component, n_components: int) -> np.ndarray:
     corners = vertices[triangles]
     area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
@@ -455,12 +468,12 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
     are their faces' mean per-face probabilities, and their role (or part)
     is the graph cut's.
 
-    `evidence`: what the file's materials say (core/evidence.py). Where it says
-    something, components are cut at material boundaries (unless
-    `tri_component` is given), same-material components are the structure
-    groups, and a component of a transparent material (or one named glass) is the role `glass`
-    in every category that has it. Where it says nothing (one default
-    material), the result is the same as without it.
+    `evidence`: what the file's materials say (core/evidence.py). Each
+    component has the material of most of its faces; one whose material is
+    transparent or named glass is the role `glass` in every category that
+    has it (a glass pane welded to its frame is cut from it first: glass_cut),
+    the others are labelled as without evidence. Where the file says nothing
+    (one default material), the result is the same as without it.
     """
     try:
         category_roles = roles.category(category).roles
@@ -470,12 +483,10 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
     vertices, triangles = clean_mesh(z_up(vertices, up) if len(np.shape(vertices)) == 2 else vertices, triangles)
     if evidence is not None and not evidence.says_something:
         evidence = None
-    if evidence is not None:
-        if np.shape(evidence.tri_material) != (len(triangles),):
-            raise SegmentationError("the material list must have one entry per face")
-        if tri_component is None:
-            tri_component, by_material, _ = structure_components(vertices, triangles, evidence.tri_material)
-            component_group = by_material if component_group is None else component_group
+    if evidence is not None and np.shape(evidence.tri_material) != (len(triangles),):
+        raise SegmentationError("the material list must have one entry per face")
+    if evidence is not None and tri_component is None and "glass" in category_roles:
+        tri_component = glass_cut(vertices, triangles, evidence)
     if classifier is None:
         if tri_component is None:
             tri_component = components.triangle_components(vertices, triangles)
@@ -546,6 +557,7 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
             mask = membership[:, split.label[keep]].T > 0  # (pieces, roles): the roles of each piece's part
             component_role[new] = np.where(mask, split.role_scores[keep], -np.inf).argmax(axis=1)
     if glass is not None and glass.any():
-        note += f"; {int(glass.sum())} component{'s' if glass.sum() != 1 else ''} of transparent or glass material: glass"
+        n_glass = int(glass.sum())
+        note += f"; {n_glass} component{'s' if n_glass != 1 else ''} of transparent or glass material: glass"
     return Segmentation(category_roles, tri_component, component_area, scores, component_role, parts,
                         component_part, confidence, note, per_component, glass)

@@ -11,6 +11,7 @@ import bmesh  # noqa: E402  (ships with bpy)
 
 from furniture_colorizer.bridge import (  # noqa: E402
     colorization, library, materials, mesh, previews, scene_builder, segment)
+from furniture_colorizer.core import evidence as core_evidence  # noqa: E402
 from furniture_colorizer.core import materials as materials_core  # noqa: E402
 from furniture_colorizer.core import palette, part_swatches, recolour  # noqa: E402
 from furniture_colorizer.core import materials as core_materials  # noqa: E402
@@ -102,14 +103,18 @@ def _polygon_materials(obj):
 
 
 def _expected_segmentation(obj, category, image_object):
-    """The component -> part map the paper's segmentation gives, computed here independently of the writer."""
+    """The component -> part map the paper's segmentation gives, computed here independently of the writer,
+    and each part's material class where the model's own materials say one (core/evidence.part_classes)."""
     try:
         classifiers = segment.get_classifiers()
     except core_segmentation.SegmentationError:
         classifiers = core_segmentation.ClassifierSet({}, {}, {})  # the documented fallback
     seg, polygon_component = segment.segment_object(obj, category, parts=[p.roles for p in image_object.parts],
                                                     classifiers=classifiers)
-    return seg.component_part, polygon_component
+    classes = [None] * len(image_object.parts)
+    if seg.evidence is not None:
+        classes = core_evidence.part_classes(seg.evidence, seg.component_part, seg.component_area, len(classes))
+    return seg.component_part, polygon_component, classes
 
 
 def test_colorize_by_image_gives_each_part_its_nearest_swatch(sofa):
@@ -119,7 +124,8 @@ def test_colorize_by_image_gives_each_part_its_nearest_swatch(sofa):
     lib = _lib()
     state = sofa.fcol
     assert state.colorized_by == io.id and state.colorization_active()
-    component_part, polygon_component = _expected_segmentation(sofa, "sofa", io)
+    component_part, polygon_component, classes = _expected_segmentation(sofa, "sofa", io)
+    assert "fabric" in classes  # the sofa's own "Fabric" material
     # One slot per part that some face falls in, in the image object's order.
     used = np.unique(component_part[polygon_component])
     assert [s.part_index for s in state.slots] == used.tolist()
@@ -138,7 +144,7 @@ def test_colorize_by_image_gives_each_part_its_nearest_swatch(sofa):
 
     for index, slot in enumerate(state.slots):
         part = io.parts[slot.part_index]
-        category = part_swatches.part_material(part)
+        category = classes[slot.part_index] or part_swatches.part_material(part)
         material = sofa.material_slots[index].material
         assert slot.roles == "+".join(part.roles) and slot.category == category
         assert material[materials.SWATCH_ID] == slot.swatch_id

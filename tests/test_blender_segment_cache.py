@@ -7,7 +7,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from furniture_colorizer.bridge import colorization, scene_builder, segment  # noqa: E402
+from furniture_colorizer.bridge import colorization, evidence, scene_builder, segment  # noqa: E402
 from furniture_colorizer.core import segmentation as core_segmentation  # noqa: E402
 
 pytestmark = pytest.mark.blender
@@ -41,7 +41,8 @@ def _read_afresh(obj):
 def _segment_afresh(obj, category, parts):
     vertices, triangles, polygon = _read_afresh(obj)
     seg = core_segmentation.segment(vertices, triangles, category, segment.get_classifiers(), parts=parts,
-                                    cache=segment.feature_cache(), face_classifiers=segment.get_face_classifiers())
+                                    cache=segment.feature_cache(), face_classifiers=segment.get_face_classifiers(),
+                                    evidence=evidence.object_evidence(obj, polygon))
     polygon_component = np.zeros(len(obj.data.polygons), dtype=np.int64)
     polygon_component[polygon] = seg.tri_component
     return seg, polygon_component
@@ -49,7 +50,8 @@ def _segment_afresh(obj, category, parts):
 
 def _same(a, b):
     assert a.roles == b.roles and a.parts == b.parts and a.note == b.note
-    for name in ("tri_component", "component_area", "role_scores", "component_role", "component_part", "confidence"):
+    for name in ("tri_component", "component_area", "role_scores", "component_role", "component_part", "confidence",
+                 "glass"):
         x, y = getattr(a, name), getattr(b, name)
         assert (x is None and y is None) or np.array_equal(x, y), name
 
