@@ -73,12 +73,12 @@ def _input(bsdf, name: str, default: float) -> float:
     return float(socket.default_value) if socket is not None and not socket.is_linked else default
 
 
-def _texture(image) -> tuple:
-    """(palette, kind) of an image's pixels; (None, None) when it has none (a missing file)."""
+def _texture(image) -> dict:
+    """core.evidence.texture_evidence of an image's pixels; empty when it has none (a missing file)."""
     key = (image.as_pointer(), image.filepath, tuple(image.size), image.is_dirty)
     if key in _textures:
         return _textures[key]
-    result = (None, None)
+    result = {}
     try:
         width, height = image.size
         if width * height > 0 and image.has_data:
@@ -93,7 +93,7 @@ def _texture(image) -> tuple:
                     rgb = linear_to_srgb(rgb)
                 result = core_evidence.texture_evidence(rgb)
     except (PaletteError, RuntimeError, ValueError):
-        result = (None, None)  # an image that does not load says nothing; the panel does not refuse for it
+        result = {}  # an image that does not load says nothing; the panel does not refuse for it
     if len(_textures) >= TEXTURE_CAPACITY:
         _textures.pop(next(iter(_textures)))
     _textures[key] = result
@@ -112,12 +112,11 @@ def material_evidence(material) -> core_evidence.MaterialEvidence:
         color = None
     alpha = _input(bsdf, "Alpha", float(material.diffuse_color[3]) if bsdf is None else 1.0)
     image = _base_color_image(material, bsdf)
-    palette, kind = _texture(image) if image is not None else (None, None)
     return core_evidence.MaterialEvidence(
         material.name, opacity=alpha, transmission=_input(bsdf, "Transmission Weight", 0.0),
         metallic=_input(bsdf, "Metallic", 0.0), color=color,
         texture=(image.filepath or image.name) if image is not None else None,
-        texture_palette=palette, texture_kind=kind)
+        **(_texture(image) if image is not None else {}))
 
 
 def object_evidence(obj, tri_polygon) -> core_evidence.ModelEvidence:

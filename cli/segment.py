@@ -187,7 +187,8 @@ def run(args) -> dict:
         "image_object": image_object.id if image_object else None,
         "parts": ["+".join(p) for p in result.parts] if result.parts else None,
         "note": result.note, "faces": face_labels,
-        "evidence": {**evidence.as_json(), "used": result.evidence is not None},
+        # The textures' palettes (K-means, with scikit-learn's import) only where they are printed.
+        "evidence": {**evidence.as_json(palette=args.json), "used": result.evidence is not None},
         "components": [
             {"component": c, "triangles": int(triangle_counts[c]), "area": round(float(result.component_area[c]), 6),
              "role": result.roles[result.component_role[c]], "label": component_labels[c],

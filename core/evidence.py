@@ -39,6 +39,7 @@ TEXTURE_KINDS = ("grain", "weave", "flat")
 FLAT_SPREAD = 0.012
 GRAIN_COHERENCE = 0.35
 KIND_SIDE = 256  # textures are judged on at most this many pixels a side
+PALETTE_SIDE = 64  # and their palettes taken from at most this many (4,096 pixels: core/palette.MAX_SAMPLES)
 # Names exporters give a material nobody named: they say nothing about what it is.
 _GENERIC = re.compile(r"^(|default|material|mat|none|no ?name|untitled|unnamed|defaultmaterial|default ?material|"
                       r"lambert|phong|blinn|standard|surface|initialshadinggroup|wire|color|colour|"
@@ -58,8 +59,15 @@ class MaterialEvidence:
     metallic: float = 0.0
     color: tuple | None = None    # sRGB 0-1 base colour as written; None: none written
     texture: str | None = None    # the colour texture's file name
-    texture_palette: Palette | None = None
     texture_kind: str | None = None  # grain, weave or flat; None: no pixels read
+    texture_color: tuple | None = None  # the texture's mean sRGB colour
+    # A few of the texture's pixels (at most PALETTE_SIDE a side), for its palette on demand: K-means and
+    # the import of scikit-learn cost more than reading the rest of a model, and segmenting never needs it.
+    texture_sample: np.ndarray | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def texture_palette(self) -> Palette | None:
+        return extract_palette(self.texture_sample) if self.texture_sample is not None else None
 
     @property
     def transparent(self) -> bool:
@@ -86,8 +94,8 @@ class MaterialEvidence:
             return by_name
         if self.metallic >= METALLIC_FROM:
             return "metal"
-        if self.texture_kind == "grain" and self.texture_palette is not None and \
-                materials.looks_like_wood(self.texture_palette.colors[0]):
+        if self.texture_kind == "grain" and self.texture_color is not None and \
+                materials.looks_like_wood(self.texture_color):
             return "wood"
         return None
 
@@ -114,13 +122,21 @@ class MaterialEvidence:
             out.append(f"class {cls} ({'recolourable' if cls in materials.RECOLOURABLE else 'natural'})")
         return tuple(out)
 
-    def as_json(self) -> dict:
-        return {"name": self.name, "opacity": round(float(self.opacity), 3),
-                "transmission": round(float(self.transmission), 3), "metallic": round(float(self.metallic), 3),
-                "color": None if self.color is None else [round(float(c), 4) for c in self.color],
-                "texture": self.texture, "texture_kind": self.texture_kind,
-                "texture_palette": None if self.texture_palette is None else self.texture_palette.to_json(),
-                "transparent": self.transparent, "material_class": self.material_class}
+    def as_json(self, palette: bool = True) -> dict:
+        """The evidence as JSON values; `palette`: with the texture's palette (K-means on its pixels)."""
+        out = {"name": self.name, "opacity": round(float(self.opacity), 3),
+               "transmission": round(float(self.transmission), 3), "metallic": round(float(self.metallic), 3),
+               "color": _rounded(self.color), "texture": self.texture, "texture_kind": self.texture_kind,
+               "texture_color": _rounded(self.texture_color),
+               "transparent": self.transparent, "material_class": self.material_class}
+        if palette:
+            found = self.texture_palette
+            out["texture_palette"] = None if found is None else found.to_json()
+        return out
+
+
+def _rounded(color) -> list | None:
+    return None if color is None else [round(float(c), 4) for c in color]
 
 
 @dataclass(frozen=True)
@@ -138,12 +154,12 @@ class ModelEvidence:
     def digest(self) -> str:
         """Identifies the evidence (for caches of segmentations)."""
         h = hashlib.blake2b(digest_size=16)
-        h.update(repr([m.as_json() for m in self.materials]).encode())
+        h.update(repr([m.as_json(palette=False) for m in self.materials]).encode())
         h.update(np.ascontiguousarray(self.tri_material, dtype=np.int64).tobytes())
         return h.hexdigest()
 
-    def as_json(self) -> dict:
-        return {"materials": [m.as_json() for m in self.materials], "says_something": self.says_something,
+    def as_json(self, palette: bool = True) -> dict:
+        return {"materials": [m.as_json(palette) for m in self.materials], "says_something": self.says_something,
                 "notes": list(self.notes)}
 
 
@@ -222,10 +238,14 @@ def texture_kind(pixels) -> str:
     return "grain" if coherence >= GRAIN_COHERENCE else "weave"
 
 
-def texture_evidence(pixels) -> tuple:
-    """(palette, kind) of a texture's (H, W, 3 or 4) sRGB pixels."""
-    pixels = np.asarray(pixels)
-    return extract_palette(pixels), texture_kind(pixels[..., :3])
+def texture_evidence(pixels) -> dict:
+    """The MaterialEvidence fields of a texture's (H, W, 3 or 4) sRGB pixels: its kind, mean colour, sample."""
+    rgb = np.asarray(pixels, dtype=np.float64)[..., :3]
+    if rgb.ndim != 3 or rgb.shape[0] * rgb.shape[1] == 0 or not np.isfinite(rgb).all():
+        raise PaletteError("a texture must be an image with finite pixels")
+    step = max(1, int(np.ceil(max(rgb.shape[:2]) / PALETTE_SIDE)))
+    return {"texture_kind": texture_kind(rgb), "texture_color": tuple(float(c) for c in rgb.reshape(-1, 3).mean(0)),
+            "texture_sample": np.ascontiguousarray(rgb[::step, ::step])}
 
 
 # ---------------------------------------------------------------- OBJ + MTL
@@ -241,25 +261,27 @@ def from_obj(mesh, folder, read_pixels=None) -> ModelEvidence:
 
     folder = Path(folder)
     notes = list(getattr(mesh, "mtl_notes", ()))
-    out = []
+    out, textures = [], {}
     for material in mesh.materials:
-        palette = kind = None
+        found = {}
         if material.texture:
             path = objreader.resolve_texture(material.texture, folder)
             if path is None:
                 notes.append(f"texture {material.texture} of material {material.name!r} not found")
             elif read_pixels is None:
                 notes.append(f"texture {path.name} not read (its pixels need Blender's image loader)")
+            elif path in textures:
+                found = textures[path]
             else:
                 try:
-                    palette, kind = texture_evidence(read_pixels(path))
+                    found = textures[path] = texture_evidence(read_pixels(path))
                 except PaletteError as exc:
                     raise EvidenceError(f"texture {path.name} of material {material.name!r} does not load: "
                                         f"{exc}") from None
         color = tuple(float(c) for c in material.kd) if material.found else None
         out.append(MaterialEvidence(material.name if material.found or material.name != "default" else "",
                                     opacity=float(np.clip(material.opacity, 0.0, 1.0)), color=color,
-                                    texture=material.texture, texture_palette=palette, texture_kind=kind))
+                                    texture=material.texture, **found))
     return ModelEvidence(tuple(out), np.asarray(mesh.tri_material, dtype=np.int64), tuple(mesh.groups),
                          np.asarray(mesh.tri_group, dtype=np.int64), tuple(notes))
 

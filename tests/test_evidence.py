@@ -97,9 +97,10 @@ def test_an_obj_with_its_mtl_gives_names_transparency_colour_and_textures():
 def test_real_wood_textures_read_as_grain_fabrics_as_weave(path, kind):
     from furniture_colorizer.bridge import images
 
-    palette, found = ev.texture_evidence(images.read_pixels(path))
-    assert found == kind
-    assert palette.colors.shape == (5, 3)
+    found = ev.texture_evidence(images.read_pixels(path))
+    assert found["texture_kind"] == kind
+    palette = ev.MaterialEvidence("x", texture=path.name, **found).texture_palette
+    assert palette.colors.shape == (5, 3) and 0 < palette.weights.sum() <= 1.0
 
 
 def test_a_flat_image_is_flat():
@@ -317,3 +318,28 @@ def test_a_material_without_a_name_unicode_names_and_250_materials_are_read(addo
     report = json.loads(out.strip().splitlines()[-1])
     assert len(report["evidence"]["materials"]) == 250 and len(report["components"]) == 250
     assert {c["material_class"] for c in report["components"]} == {"wood"}
+
+
+# --- Blender objects --------------------------------------------------------------------------------------
+
+def test_a_blender_object_is_read_from_the_designers_materials_even_once_colorized(addon):
+    from furniture_colorizer.bridge import colorization, library, segment
+    from furniture_colorizer.bridge import evidence as bridge_evidence
+    from furniture_colorizer.cli import scene
+
+    obj = scene.load(BOOKCASE, category="bookcase").objects[0]
+    _, _, tri_polygon = segment.triangles_of(obj)
+    before = bridge_evidence.object_evidence(obj, tri_polygon)
+    glass = [m for m in before.materials if m.name.startswith("glass")]
+    assert glass and glass[0].opacity == pytest.approx(0.4) and glass[0].material_class == "glass"
+    wood = [m for m in before.materials if m.texture and m.texture.endswith("wood11.jpg")]
+    assert wood and wood[0].texture_kind == "grain"
+    seg_result, _ = segment.segment_object(obj, "bookcase")
+    assert seg_result.glass is not None and seg_result.glass.any()
+    image = sorted(colorization.get_database().of_category("bookcase", "render"), key=lambda o: o.id)[0]
+    plan = colorization.plan_object(obj, "bookcase", image, library=library.get_library())
+    colorization.write_plan(obj, plan)
+    after = bridge_evidence.object_evidence(obj, segment.triangles_of(obj)[2])
+    assert [m.as_json(palette=False) for m in after.materials] == [m.as_json(palette=False) for m in before.materials]
+    np.testing.assert_array_equal(after.tri_material, before.tri_material)
+    assert after.digest() == before.digest()
