@@ -98,7 +98,7 @@ def test_real_wood_textures_read_as_grain_fabrics_as_weave(path, kind):
     from furniture_colorizer.bridge import images
 
     found = ev.texture_evidence(images.read_pixels(path))
-    assert found["texture_kind"] == kind
+    assert found["texture_kind"] == kind and kind in ev.TEXTURE_KINDS
     palette = ev.MaterialEvidence("x", texture=path.name, **found).texture_palette
     assert palette.colors.shape == (5, 3) and 0 < palette.weights.sum() <= 1.0
 
@@ -201,8 +201,8 @@ def test_segment_an_obj_with_its_mtl_prints_the_glass_it_read(addon, capfd):
 def test_segment_a_real_glass_table_obj(addon, capfd):
     code, out, err = segment_cli(capfd, GLASS_TABLE, "--category", "dining_table", "--json")
     assert code == 0, err
-    by_role, _ = roles_of(out)
-    assert by_role["glass"]["material_class"] == "glass" and "transparent (opacity 0.20)" in by_role["glass"]["evidence"]
+    glass = roles_of(out)[0]["glass"]
+    assert glass["material_class"] == "glass" and "transparent (opacity 0.20)" in glass["evidence"]
 
 
 def _exported_fbx(glb: Path, target: Path) -> Path:
