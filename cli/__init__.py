@@ -3,7 +3,7 @@
     blender -b -c fcol_colorize ARGS     colorize a model, a .blend or a scene after an image, a photo or a record
     blender -b -c fcol_recommend ARGS    recommend schemes for a scene from a theme
     blender -b -c fcol_batch ARGS        many scenes, resumable, one JSON line per scene and scheme
-    blender -b -c fcol_segment ARGS      segment an OBJ model into its parts (no Blender needed)
+    blender -b -c fcol_segment ARGS      segment a model (OBJ: no Blender needed; glTF, FBX) into its parts
 
 Blender wants command ids that are Python identifiers, hence the underscore.
 From a git checkout: `python cli/run.py fcol_batch ARGS` with the bpy module,

@@ -343,3 +343,11 @@ def test_a_blender_object_is_read_from_the_designers_materials_even_once_coloriz
     assert [m.as_json(palette=False) for m in after.materials] == [m.as_json(palette=False) for m in before.materials]
     np.testing.assert_array_equal(after.tri_material, before.tri_material)
     assert after.digest() == before.digest()
+
+
+def test_a_corrupt_gltf_is_one_error_line(addon, capfd, tmp_path):
+    model = tmp_path / "table.glb"
+    model.write_bytes(b"glTF\x02\x00\x00\x00garbage")
+    code, out, err = segment_cli(capfd, model, "--category", "dining_table")
+    assert code == 2 and "top" not in out  # (in-process, out holds the importer's own report)
+    assert _one_error_line(err).startswith("error: table.glb cannot be imported")
