@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..bridge import colorization, images, label_views, library
-from ..core import part_swatches, photo_parts, silhouette
+from ..core import materials, part_swatches, photo_parts, silhouette
 from ..core.errors import ColorizerError
 from . import result, scope, writing
 from .options import Options
@@ -35,7 +35,8 @@ def plan_notices(plans) -> list:
                "no segmentation classifier for " + ", ".join(sorted({scope.label(p.category) for p in fallback})))
         notices.append(Notice(result.FALLBACK, f"{why}: every component of {', '.join(names)} took its "
                                                "category's first role", names))
-    flat = sorted({p.material_category for plan in plans for p in plan.plans if p.match is None})
+    flat = sorted({p.material_category for plan in plans for p in plan.plans
+                   if p.match is None and p.material_category not in materials.FLAT_BY_NATURE})
     if flat:
         notices.append(Notice(result.FLAT_COLOR, "no swatches of " + ", ".join(flat) + " in the library, "
                                                  "used flat colours"))

@@ -5,8 +5,8 @@
 does what "Colorize by image" does for one object (section 4 of the paper):
 the image-guided segmentation gives every connected component one of the
 image object's parts, every part gets the swatch of its material category
-(the class the model's own materials say, where they say one for most of
-the part: core/evidence.py) nearest the part's palette (the other M-1 kept
+(the class the model's own materials say, where they say one for nearly
+all of the part: core/evidence.py) nearest the part's palette (the other M-1 kept
 as alternatives), and the
 object gets one material slot per part. The operators (and the headless
 tools) use the two halves separately, so that every object of an action is
@@ -183,7 +183,7 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
 
 def _with_designer_classes(image_object, seg, component_part):
     """The image object with each part's material class the model's own materials say, where they say one
-    for most of the part (core/evidence.part_classes): a real oak frame is wood, never recoloured as paint."""
+    for nearly all of the part (core/evidence.part_classes): a real oak frame is wood, never painted."""
     if seg.evidence is None:
         return image_object
     classes = model_evidence.part_classes(seg.evidence, component_part, seg.component_area, len(image_object.parts))

@@ -288,13 +288,14 @@ def from_obj(mesh, folder, read_pixels=None) -> ModelEvidence:
 
 # ---------------------------------------------------------------- material class of parts
 
-CLASS_SHARE = 0.5  # a part takes the class the designer's materials give more than this share of its area
+CLASS_SHARE = 0.9  # a part takes the class the designer's materials give at least this share of its area
 
 
 def part_classes(evidence: ComponentEvidence, component_part, component_area, n_parts: int) -> list:
-    """Per part, the material class the designer's materials say for most of its area, else None.
+    """Per part, the material class the designer's materials say for (nearly) all its area, else None.
 
-    So an oak frame stays wood (natural) whatever class the reference image gave that part.
+    So an oak frame stays wood (natural) whatever class the reference image gave that part. A part that
+    mixes classes (a door of wood and glass) keeps the image's: one material slot serves the whole part.
     """
     part = np.asarray(component_part, dtype=np.int64)
     area = np.asarray(component_area, dtype=np.float64)
@@ -307,5 +308,5 @@ def part_classes(evidence: ComponentEvidence, component_part, component_area, n_
             if evidence.material_class[c] is not None:
                 by_class[evidence.material_class[c]] = by_class.get(evidence.material_class[c], 0.0) + area[c]
         best = max(by_class, key=by_class.get) if by_class else None
-        out.append(best if best is not None and total > 0 and by_class[best] > CLASS_SHARE * total else None)
+        out.append(best if best is not None and total > 0 and by_class[best] >= CLASS_SHARE * total else None)
     return out

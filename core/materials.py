@@ -67,6 +67,9 @@ RECOLOURABLE = tuple(name for name, entry in _VOCABULARY.items() if entry["recol
 NATURAL = tuple(name for name, entry in _VOCABULARY.items() if not entry["recolourable"])
 
 CATEGORIES = tuple(replace(c, recolourable=c.name in RECOLOURABLE) for c in CATEGORIES)
+# Categories a flat colour serves as well as a swatch: glass shows what is behind it, not a texture, so a
+# glass part written flat (with the category's transmission) is no shortfall of the library to warn about.
+FLAT_BY_NATURE = ("glass",)
 BY_NAME = {c.name: c for c in CATEGORIES}
 NAMES = tuple(c.name for c in CATEGORIES)
 DEFAULT_CATEGORY = "paint"

@@ -71,15 +71,18 @@ def test_the_operator_and_the_app_give_the_same_scene(room):
 
 
 def test_notices_are_data_not_message_text(room):
-    """A bookcase image with a glass part: the flat colour is a FLAT_COLOR notice, whatever its wording."""
+    """A bookcase image with a glass part, and a sofa it refuses: a SKIPPED notice, whatever its wording. The
+    glass is written as a flat transmissive colour, as glass is (core/materials.FLAT_BY_NATURE): no FLAT_COLOR."""
     db = colorization.get_database()
     io = next(o for o in sorted(db.of_category("bookcase", "render"), key=lambda o: o.id)
               if any(p.material_category == "glass" for p in o.parts))
     done = colorize.by_image([room["Bookcase"], room["Sofa"]], io.id, app.Options())  # the sofa is refused
     kinds = {n.kind for n in done.notices}
-    assert result.FLAT_COLOR in kinds
+    assert result.FLAT_COLOR not in kinds
+    glass = [s for s in room["Bookcase"].fcol.slots if s.category == "glass"]
+    assert glass and not glass[0].swatch_id  # the bookcase's own glass panes, written flat
     assert result.SKIPPED in kinds and done.changed == ["Bookcase"]
-    assert all(n.is_warning for n in done.notices if n.kind in (result.FLAT_COLOR, result.SKIPPED))
+    assert all(n.is_warning for n in done.notices if n.kind == result.SKIPPED)
 
 
 def test_the_fcol_category_property_is_a_category_everywhere(empty_scene):

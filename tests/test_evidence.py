@@ -151,8 +151,10 @@ def test_the_designers_material_class_wins_for_most_of_a_part():
         color=np.full((3, 3), np.nan), textured=np.array([True, False, False]), texture_kind=("grain", None, None),
         material_class=("wood", None, "metal"), names=("oak", "Material.001", "chrome"), group=("", "", ""),
         used=((), (), ()))
-    # Part 0: oak on 8/9 of its area; part 1: an unnamed material; part 2: no component; then chrome on 1/4.
-    assert ev.part_classes(found, [0, 1, 0], np.array([8.0, 2.0, 1.0]), 3) == ["wood", None, None]
+    # Part 0: oak on 0.95 of its area; part 1: an unnamed material; part 2: no component; then chrome on 1/4,
+    # and oak on 0.8 (a part that mixes classes keeps the image's).
+    assert ev.part_classes(found, [0, 1, 0], np.array([9.5, 2.0, 0.5]), 3) == ["wood", None, None]
+    assert ev.part_classes(found, [0, 1, 0], np.array([8.0, 2.0, 2.0]), 2) == [None, None]
     assert ev.part_classes(found, [0, 1, 1], np.array([1.0, 3.0, 1.0]), 2) == ["wood", None]
 
 

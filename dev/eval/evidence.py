@@ -170,8 +170,8 @@ def main(argv=None) -> int:
             report["sources"][source]["held_out"] = summary(test)
         print(source, json.dumps(summary(rows)))
     bench = nearest_model(BENCH_FACES)
-    command = [sys.executable, "-m", "dev.eval.evidence", "--time", str(paths.SH3D / bench["source"]),
-               "--category", bench["category"]]
+    command = [sys.executable, "-m", "dev.eval.evidence", "--time",
+               str((paths.SH3D / bench["source"]).relative_to(paths.ROOT)), "--category", bench["category"]]
     report["cold_20k"] = {"command": " ".join(command[1:])}
     for name, extra in (("with_evidence", []), ("without_evidence", ["--no-evidence"])):
         runs = [json.loads(subprocess.run(command + extra, capture_output=True, text=True, check=True,
