@@ -26,8 +26,9 @@ from . import materials
 from .errors import ColorizerError, PaletteError
 from .palette import Palette, extract_palette
 
-# Below this opacity (OBJ d, 1 - Tr, a Principled alpha) a material is glass-like; the glass of the
-# library's tables is written with d 0.0 to 0.5, tinted plastic with 0.7 and more.
+# Below this opacity (OBJ d, 1 - Tr, a Principled alpha) a material is glass. In the Sweet Home 3D catalogs
+# the glass of tables and cabinets has d 0.0 to 0.5; from 0.6 to 0.95 are, besides materials named glass
+# (found by their name), water, flames, frosted shades, a "fabric" at 0.66 and a "tabletop" at 0.65.
 TRANSPARENT_BELOW = 0.6
 TRANSMISSIVE_FROM = 0.5  # a Principled transmission weight this high is glass as well
 METALLIC_FROM = 0.5
@@ -44,7 +45,7 @@ PALETTE_SIDE = 64  # and their palettes taken from at most this many (4,096 pixe
 _GENERIC = re.compile(r"^(|default|material|mat|none|no ?name|untitled|unnamed|defaultmaterial|default ?material|"
                       r"lambert|phong|blinn|standard|surface|initialshadinggroup|wire|color|colour|"
                       r"flgrey|white|grey|gray|black)$")
-_NUMBERS = re.compile(r"^[\d ._#-]+|([ ._#-]*\d+)+$")  # '15 - Default', 'Material.001', 'wire_088199225' 
+_NUMBERS = re.compile(r"^[\d ._#-]+|([ ._#-]*\d+)+$")  # '15 - Default', 'Material.001', 'wire_088199225'
 
 
 class EvidenceError(ColorizerError):
@@ -127,7 +128,7 @@ class MaterialEvidence:
         out = {"name": self.name, "opacity": round(float(self.opacity), 3),
                "transmission": round(float(self.transmission), 3), "metallic": round(float(self.metallic), 3),
                "color": _rounded(self.color), "texture": self.texture, "texture_kind": self.texture_kind,
-               "texture_color": _rounded(self.texture_color),
+               "texture_color": _rounded(self.texture_color), "tokens": list(self.tokens),
                "transparent": self.transparent, "material_class": self.material_class}
         if palette:
             found = self.texture_palette
