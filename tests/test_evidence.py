@@ -126,6 +126,18 @@ def test_a_transparent_material_is_glass_wherever_the_category_has_glass(classif
     assert lamp.component_labels() == seg.segment(vertices, mesh.triangles, "lamp", classifiers).component_labels()
 
 
+def test_with_an_image_the_glass_goes_to_its_glass_part_and_without_one_the_vote_decides(classifiers):
+    mesh = objreader.read_obj(BOOKCASE)
+    found = ev.from_obj(mesh, BOOKCASE.parent)
+    vertices = seg.z_up(mesh.vertices * 0.01, "y")
+    with_glass = [("body", "door", "shelf", "top"), ("glass",)]
+    result = seg.segment(vertices, mesh.triangles, "bookcase", classifiers, parts=with_glass, evidence=found)
+    assert (result.component_part[result.glass] == 1).all() and result.glass.any()
+    without = [("body", "door", "shelf", "top", "handle", "legs", "drawer")]
+    result = seg.segment(vertices, mesh.triangles, "bookcase", classifiers, parts=without, evidence=found)
+    assert not result.glass.any() and (result.component_part == 0).all()
+
+
 def test_a_file_that_says_nothing_segments_bit_for_bit_as_today(classifiers, tmp_path):
     mesh = objreader.read_obj(SOFA)
     vertices = seg.z_up(mesh.vertices * 0.01, "y")
