@@ -75,6 +75,12 @@ segmentation: models
 eval-seg: models
 	$(DEV).eval.segmentation --check-reproducible
 
+# Glass found where the model file marks it transparent, with and without the file's materials read, and
+# the cold cost of reading them: reports/evidence.json.
+.PHONY: eval-evidence
+eval-evidence: models
+	$(DEV).eval.evidence
+
 # Colorizes held-out models after reference images with the paper's method and three baselines, and IKEA photos
 # by the aligned view beside area_layout, whole_object and flat_dominant: reports/colorize.json.
 eval-colorize: models

@@ -101,6 +101,28 @@ def segmentation(r) -> list:
            + f". A second run gave the same figures: {'yes' if seg['reproducible'] else 'no'}."])
 
 
+def evidence(r) -> list:
+    e = r["evidence"]
+    names = {"sh3d": "Sweet Home 3D", "kenney_furniture_kit": "Kenney (glTF)"}
+    rows = []
+    for source, figures in e["sources"].items():
+        for label, f in ((names.get(source, source), figures), ("  of those, held out", figures.get("held_out"))):
+            if f:
+                rows.append([label, f["models"], pct(f["glass_area_share_with_evidence"]),
+                             pct(f["glass_area_share_without_evidence"])])
+    cold = e["cold_20k"]
+    with_e, without = cold["with_evidence"], cold["without_evidence"]
+    return section(
+        "Evidence from the model file", "make eval-evidence", "evidence",
+        "Of the area a model file marks transparent (OBJ `d`/`Tr`, a Principled alpha below "
+        f"{e['transparent_below']:g}, or transmission), the share segmented as glass, with the file's materials "
+        "read and with them ignored (the same classifiers):",
+        table(["source", "models", "glass found, with the evidence", "without"], rows)
+        + ["", f"Reading and segmenting a {with_e['runs'][0]['triangles']:,}-triangle model cold, in a fresh process, "
+           f"median of {len(with_e['runs'])}: {with_e['median_read_and_segment_s']:.2f} s with the evidence read, "
+           f"{without['median_read_and_segment_s']:.2f} s without."])
+
+
 def single_piece(r) -> list:
     sp = r["single_piece"]
     names = {"sh3d": "Sweet Home 3D test", "quaternius": "Quaternius", "kenney_furniture_kit": "Kenney"}
@@ -383,7 +405,7 @@ def database(r) -> list:
            f"{swatches}."])
 
 
-SECTIONS = (segmentation, single_piece, psb, colorize, colorize_photo, photo_match, recommend, theme, theme_bound,
+SECTIONS = (segmentation, evidence, single_piece, psb, colorize, colorize_photo, photo_match, recommend, theme, theme_bound,
             theme_costs, palette_space, bench, database)
 
 
