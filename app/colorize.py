@@ -55,6 +55,7 @@ def _finish(action, message, pairs, notices, timings, **data) -> Result:
     start = time.perf_counter()
     reports = write_plans(pairs)
     timings["write"] = time.perf_counter() - start
+    notices = notices + writing.mapping_notices([obj for obj, _ in pairs])
     return Result(action, message, list(reports), notices, timings, reports, data)
 
 
@@ -111,7 +112,7 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
         raise ColorizerError("Nothing to colorize: select furniture with a category (Object panel)"
                              + ("; " + "; ".join(n.text for n in refused) if refused else ""))
     try:
-        pixels = images.read_pixels(path)
+        pixels = images.read_pixels(path, min_side=photo_parts.MIN_SIDE)  # refused by the file's own size
         found = photo_parts.segment_object(pixels, box=box, seed=options.seed)
     except ColorizerError as exc:
         raise ColorizerError(f"{path.name}: {exc}") from None

@@ -138,6 +138,7 @@ def finish(job: Job) -> Result:
 
     write_start = time.perf_counter()
     reports = _write(pairs, surface_plans)
+    notices += writing.mapping_notices([obj for obj, _ in pairs])
     _store(job.scene.fcol, samples, summary, best["theme"], best["theme_strength"])
     timings["write"] = time.perf_counter() - write_start
     data = {"samples": samples, "applied": 0, "sweeps": found["sweeps"], "stopped": found["stopped"],
@@ -256,6 +257,7 @@ def apply_sample(scene, index: int, options: Options) -> Result:
     timings["write"] = time.perf_counter() - start - timings["plan"]
     message = (f"Applied sample {index + 1} of {len(samples)} (E {item.energy:.1f}, E_C {item.e_c:.1f}) "
                f"to {len(pairs)} object(s)")
-    return Result("apply_sample", message, list(reports), plan_notices([p for _, p in pairs]), timings, reports,
+    notices = plan_notices([p for _, p in pairs]) + writing.mapping_notices([obj for obj, _ in pairs])
+    return Result("apply_sample", message, list(reports), notices, timings, reports,
                   {"index": index, "choice": choice})
 

@@ -15,11 +15,13 @@ SAMPLER_CAP = "sampler_cap"             # recommend stopped at a cap before the 
 ALL_LOCKED = "all_locked"               # recommend: every object locked
 LOW_CONFIDENCE = "low_confidence"       # a photo match the matcher is unsure of
 CANCELLED = "cancelled"                 # the user stopped a long action; the best so far was kept
+BOX_MAPPED = "box_mapped"               # swatches box-projected in object space: the mesh got no FCOL_UV map
 
 KEPT_BY_USER = "kept_by_user"           # guess categories: a category set by hand was kept
 NO_CATEGORY = "no_category"             # guess categories: nothing plausible found
 
-WARNINGS = {KEPT_BY_USER, NO_CATEGORY, FALLBACK, FLAT_COLOR, SKIPPED, NO_COUNTERPART, SAMPLER_CAP, ALL_LOCKED, LOW_CONFIDENCE, CANCELLED}
+WARNINGS = {KEPT_BY_USER, NO_CATEGORY, FALLBACK, FLAT_COLOR, SKIPPED, NO_COUNTERPART, SAMPLER_CAP, ALL_LOCKED, LOW_CONFIDENCE, CANCELLED,
+            BOX_MAPPED}
 
 
 @dataclass(frozen=True)

@@ -63,7 +63,7 @@ def retexture(objects, theme, options: Options) -> Result:
                 materials.assign_slot(obj, index, material)
                 obj.fcol.slots[index].swatch_id = material.get(materials.SWATCH_ID, "")
     timings["write"] = time.perf_counter() - start - timings["plan"]
-    notices = list(skipped)
+    notices = list(skipped) + writing.mapping_notices(meshes)
     if flat:
         notices.append(Notice(result.FLAT_COLOR, "no swatches of " + ", ".join(flat) + " in the library, used "
                                                  "flat colours"))

@@ -12,6 +12,20 @@ def swatches_of(plans) -> list:
     return [p.match.swatch for plan in plans for p in plan.plans if p.match is not None]
 
 
+def mapping_notices(objects) -> list:
+    """A notice naming the written objects whose swatches are box-projected rather than read through an
+    unwrapped UV map (bridge/uv.BOX), and why; none when every one has its FCOL_UV map."""
+    from ..bridge import uv
+    from . import result
+
+    boxed = [o for o in objects if materials.wears_box_mapped(o)]
+    if not boxed:
+        return []
+    text = "; ".join(f"{o.name}: {uv.box_reason(o)}" for o in boxed)
+    return [result.Notice(result.BOX_MAPPED, f"swatches box-projected in object space, not unwrapped ({text})",
+                          tuple(o.name for o in boxed))]
+
+
 def check_swatches(swatches) -> None:
     """Load every swatch image before anything is written; raises ColorizerError naming a missing one."""
     materials.check_swatches(swatches)

@@ -328,9 +328,9 @@ def part_material(plan):
 def write_plan(obj, plan: ObjectPlan) -> dict:
     """One material slot per part, polygon -> its component's part, and the record. Returns the report."""
     part_materials = [part_material(p) for p in plan.plans]
-    materials.assign_parts(obj, plan.polygon_part, part_materials)
+    how = materials.assign_parts(obj, plan.polygon_part, part_materials)
     _record(obj, plan)
-    return colorization_report(obj, plan)
+    return {**colorization_report(obj, plan), "uv_mapping": how}
 
 
 def colorize_object(obj, category, image_object, *, library, randomize: bool = False, seed: int = 0,

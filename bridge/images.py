@@ -11,9 +11,17 @@ on the long side.
   Non-Color before its pixels are loaded keeps the values as stored, for both.
 - Float formats (OpenEXR, Radiance HDR) hold linear light: their buffer is
   read as loaded (linear, premultiplied) and encoded to sRGB here.
+
+A damaged file (a truncated JPEG, say) still decodes, into whatever the
+decoder filled in, and the decoder says so only on the process's stderr:
+decoder_complaints listens there while a file is decoded, so such a file is
+refused with the decoder's words rather than read silently.
 """
 
 import os
+import sys
+import tempfile
+from contextlib import contextmanager
 
 import bpy
 import numpy as np
@@ -38,45 +46,86 @@ LINEAR_FORMATS = {"OPEN_EXR", "OPEN_EXR_MULTILAYER", "HDR"}
 LINEAR_EXTENSIONS = {".exr", ".hdr"}
 
 
+# What a decoder's complaint says (libjpeg, libpng, OpenImageIO, Blender's image reader).
+COMPLAINTS = ("corrupt", "premature", "error", "truncat", "invalid", "unknown file-format", "couldn't", "failed")
+
+
+@contextmanager
+def decoder_complaints():
+    """Inside the `with`, what anyone writes to stderr is caught; after it, the list yielded holds the lines
+    that are a decoder's complaint (without Blender's log prefix). Everything caught is passed on to stderr."""
+    said = []
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as caught:
+        saved = os.dup(2)
+        os.dup2(caught.fileno(), 2)
+        try:
+            yield said
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            caught.seek(0)
+            text = caught.read()
+            if text:
+                os.write(2, text)
+            for line in text.decode("utf-8", "replace").splitlines():
+                words = line.split("|", 1)[-1].strip()  # "00:00.910  image.read | ERROR ..." -> "ERROR ..."
+                if any(c in words.lower() for c in COMPLAINTS):
+                    said.append(words)
+
+
 def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
     """The sRGB transfer function, on linear values clipped to [0, 1]."""
     c = np.clip(linear, 0.0, 1.0)
     return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1.0 / 2.4) - 0.055).astype(np.float32)
 
 
-def read_pixels(path, max_side: int = MAX_SIDE) -> np.ndarray:
+def read_pixels(path, max_side: int = MAX_SIDE, min_side: int = 1) -> np.ndarray:
     """(H, W, 4) float32 pixels of an image file: sRGB, straight alpha, top row first.
 
     Images larger than `max_side` on their long side are downscaled to it,
-    keeping their aspect ratio. The image is loaded as a temporary datablock
-    and removed again, so reading a file leaves nothing behind in the blend
-    file. Raises PaletteError for a missing, unreadable or too small file.
+    keeping their aspect ratio; one that would then be under `min_side` pixels
+    on its short side is refused (by the file's own size). The image is loaded
+    as a temporary datablock and removed again, so reading a file leaves
+    nothing behind in the blend file. Raises PaletteError for a missing,
+    unreadable, damaged or too small file.
     """
     path = os.fspath(path)
     name = os.path.basename(path)
     if not os.path.isfile(path):
         raise PaletteError(f"no such image file: {path}")
+    if os.path.getsize(path) == 0:
+        raise PaletteError(f"{name} is an empty file (0 bytes), not an image")
     try:
         image = bpy.data.images.load(path, check_existing=False)
     except RuntimeError as exc:
         raise PaletteError(f"{name} is not an image Blender can read ({exc})") from None
     try:
-        # Before any pixel is decoded (asking Blender for the file format decodes them,
-        # and changing the colour space afterwards decodes them again), so by the name.
-        as_stored = os.path.splitext(path)[1].lower() not in LINEAR_EXTENSIONS
-        if as_stored:
-            image.colorspace_settings.name = "Non-Color"
-        width, height = image.size  # decodes the pixels
+        with decoder_complaints() as said:
+            # Before any pixel is decoded (asking Blender for the file format decodes them,
+            # and changing the colour space afterwards decodes them again), so by the name.
+            as_stored = os.path.splitext(path)[1].lower() not in LINEAR_EXTENSIONS
+            if as_stored:
+                image.colorspace_settings.name = "Non-Color"
+            width, height = image.size  # decodes the pixels
         linear = image.file_format in LINEAR_FORMATS
         premultiplied = linear and not as_stored  # Blender's float buffers are, unless Non-Color
         if width == 0 or height == 0 or not image.has_data:
-            raise PaletteError(f"{name} is not an image Blender can read")
+            raise PaletteError(f"{name} is not an image Blender can read" + (f" ({said[0]})" if said else ""))
+        if said:
+            raise PaletteError(f"{name} is damaged, the decoder says: {said[0]}")
         if width * height < MIN_PIXELS:
             raise PaletteError(f"{name} is {width}x{height} pixels: too small to read a palette "
                                f"or a piece of furniture from")
         if max(width, height) > max_side:
             scale = max_side / max(width, height)
-            width, height = max(1, round(width * scale)), max(1, round(height * scale))
+            scaled = max(1, round(width * scale)), max(1, round(height * scale))
+            if min(scaled) < min_side:
+                raise PaletteError(f"{name} is {width}x{height} pixels: too narrow to read a piece of furniture "
+                                   f"from (at least {min_side} pixels on the short side once scaled to "
+                                   f"{max_side} on the long one)")
+            width, height = scaled
             image.scale(width, height)
         channels = image.channels
         pixels = np.empty(width * height * channels, dtype=np.float32)

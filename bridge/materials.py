@@ -7,6 +7,10 @@ remembered, and a mesh that other objects share is copied, so only the object
 acted on changes; "Restore original materials" puts back exactly what it had,
 its shared mesh included. check_swatches loads every image a plan needs before
 anything is written.
+
+A swatch material found again is checked before it is reused: one whose image
+the user deleted or pointed elsewhere, or whose file changed since, is made
+anew (the stale one keeps its wearers and is purged once nobody wears it).
 """
 
 import json
@@ -26,6 +30,8 @@ SWATCH_ID = "fcol_swatch"  # the library swatch a material shows; absent on flat
 TINT = "fcol_tint"  # the colour a swatch material is written in (hex); absent when written as it is
 ORIGINAL_INDEX_ATTRIBUTE = "fcol_original_material_index"
 ORIGINAL_MESH = "fcol_original_mesh"  # on obj.fcol: the shared mesh the object had before its own copy
+IMAGE_STAMP = "fcol_image_stamp"  # on a swatch material and its image: the file's size and time when read
+BOX_SUFFIX = "#box"  # the key of a material's box-mapped variant (bridge/uv.BOX)
 
 
 def enable_nodes(mat):
@@ -50,22 +56,62 @@ def _find_material(key):
     return None
 
 
+def _file_stamp(path) -> str:
+    """The file's size and modification time: what tells a changed swatch file from the one read before."""
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return ""
+    return f"{st.st_size}:{st.st_mtime_ns}"
+
+
 def _load_image(path):
-    """The image datablock of a swatch file, loaded once; ColorizerError when it is missing or unreadable."""
+    """The image datablock of a swatch file, loaded once (again when the file changed since); ColorizerError
+    when it is missing, unreadable or damaged (what the decoder says is named)."""
+    from .images import decoder_complaints
+
     path = Path(path)
     if not path.is_file():
         raise ColorizerError(f"The texture library is missing the swatch image {path.name} (in {path.parent})")
     count = len(bpy.data.images)  # load() gives the image already loaded, else one more: was it made here
-    try:
-        image = bpy.data.images.load(str(path), check_existing=True)
-    except RuntimeError:
-        raise ColorizerError(f"The swatch image {path.name} of the texture library cannot be read") from None
-    width, height = image.size  # reading the size loads the pixels
-    if not (width and height):
+    stamp = _file_stamp(path)
+    with decoder_complaints() as said:
+        try:
+            image = bpy.data.images.load(str(path), check_existing=True)
+        except RuntimeError:
+            raise ColorizerError(f"The swatch image {path.name} of the texture library cannot be read") from None
+        if image.get(IMAGE_STAMP, stamp) != stamp:
+            image.reload()  # the file changed since it was read: its pixels are stale
+        width, height = image.size  # reading the size loads the pixels
+    if not (width and height) or said:
         if len(bpy.data.images) > count and image.users == 0:
             bpy.data.images.remove(image)
-        raise ColorizerError(f"The swatch image {path.name} of the texture library cannot be read (in {path.parent})")
+        why = f": {said[0]}" if said else ""
+        raise ColorizerError(f"The swatch image {path.name} of the texture library cannot be read "
+                             f"(in {path.parent}){why}")
+    image[IMAGE_STAMP] = stamp
     return image
+
+
+def _still_shows(mat, path) -> bool:
+    """Whether a swatch material found again still shows its swatch file as it is now: its one image node
+    has the file's image, loaded, read since the file last changed."""
+    tree = node_tree(mat)
+    nodes = [n for n in tree.nodes if n.type == "TEX_IMAGE"] if tree else []
+    if len(nodes) != 1 or nodes[0].image is None or not nodes[0].outputs["Color"].is_linked:
+        return False
+    image, stamp = nodes[0].image, _file_stamp(path)
+    try:
+        same_file = Path(bpy.path.abspath(image.filepath)).resolve() == Path(path).resolve()
+    except (OSError, ValueError):
+        same_file = False
+    return (same_file and bool(stamp) and mat.get(IMAGE_STAMP) == stamp and image.get(IMAGE_STAMP) == stamp
+            and image.size[0] > 0)  # reading the size loads the pixels (a reopened file's are not yet)
+
+
+def _retire(mat) -> None:
+    """Stop finding a stale swatch material by its key; its wearers keep it, the purge removes it when unused."""
+    mat[MATERIAL_KEY] = f"{mat[MATERIAL_KEY]}~stale"
 
 
 def check_swatches(swatches) -> list:
@@ -109,12 +155,18 @@ def swatch_material(swatch, tint=None):
     key = swatch.id if tint is None else f"{swatch.id}@{to_hex(tint)[1:]}"
     mat = _find_material(key)
     if mat is not None:
-        return mat
+        if _still_shows(mat, swatch.image_path):
+            return mat
+        _retire(mat)
+        box = _find_material(key + BOX_SUFFIX)
+        if box is not None:
+            _retire(box)
     image = _load_image(swatch.image_path)  # first: a missing file leaves no half-made material
     params = core_materials.category(swatch.category)
     mat = bpy.data.materials.new(f"FCOL {key}")
     mat[MATERIAL_KEY] = key
     mat[SWATCH_ID] = swatch.id
+    mat[IMAGE_STAMP] = image[IMAGE_STAMP]
     if tint is not None:
         mat[TINT] = to_hex(tint)
     enable_nodes(mat)
@@ -168,6 +220,48 @@ def flat_material(category, color):
     bsdf.inputs["Base Color"].default_value = (*linear, 1.0)
     mat.diffuse_color = (*linear, 1.0)
     return mat
+
+
+def mapped(material, how):
+    """The material as an object mapped `how` (bridge/uv.ensure_uv_layer) wears it: itself, or for a
+    box-mapped object its variant that projects the texture from the object's coordinates (times the
+    object's scale, so one unit stays one metre) instead of reading FCOL_UV. Flat colours need no variant."""
+    tree = node_tree(material)
+    coords = [n for n in tree.nodes if n.type == "UVMAP" and n.uv_map == uv.UV_LAYER] if tree else []
+    if how != uv.BOX or material is None or MATERIAL_KEY not in material or not coords:
+        return material
+    key = material[MATERIAL_KEY] + BOX_SUFFIX
+    box = _find_material(key)
+    if box is not None:
+        return box
+    box = material.copy()
+    box.name = f"{material.name} (box)"
+    box[MATERIAL_KEY] = key
+    nodes, links = box.node_tree.nodes, box.node_tree.links
+    for old in [n for n in nodes if n.type == "UVMAP" and n.uv_map == uv.UV_LAYER]:
+        targets = [link.to_socket for link in old.outputs["UV"].links]
+        position = nodes.new("ShaderNodeTexCoord")
+        size = nodes.new("ShaderNodeAttribute")
+        size.attribute_type = "OBJECT"
+        size.attribute_name = "scale"  # the object's own scale, read at render time
+        metres = nodes.new("ShaderNodeVectorMath")
+        metres.operation = "MULTIPLY"
+        position.location, size.location, metres.location = (-1300, 350), (-1300, 100), (-1100, 300)
+        links.new(position.outputs["Object"], metres.inputs[0])
+        links.new(size.outputs["Vector"], metres.inputs[1])
+        for socket in targets:
+            links.new(metres.outputs["Vector"], socket)
+        nodes.remove(old)
+    for tex in (n for n in nodes if n.type == "TEX_IMAGE"):
+        tex.projection = "BOX"
+        tex.projection_blend = 0.2  # softens the seams where the projection turns
+    return box
+
+
+def wears_box_mapped(obj) -> bool:
+    """Whether a slot of the object wears a box-mapped swatch material."""
+    return any(s.material is not None and str(s.material.get(MATERIAL_KEY, "")).endswith(BOX_SUFFIX)
+               for s in obj.material_slots)
 
 
 _stats_memo: dict = {}
@@ -229,9 +323,9 @@ def _remember_on_disk(key: str, stats) -> None:
 
 def image_stats(image) -> recolour.TextureStats:
     """Mean colour and luminance spread of an image's pixels in linear light, as its texture node reads them."""
-    key = (bpy.path.abspath(image.filepath), tuple(image.size))
+    file_key = _stats_file_key(image)
+    key = file_key or (bpy.path.abspath(image.filepath), tuple(image.size))  # a changed file is read again
     if key not in _stats_memo:
-        file_key = _stats_file_key(image)
         found = _stats_on_disk().get(file_key) if file_key else None
         if found is None:
             pixels = np.empty(len(image.pixels), dtype=np.float32)
@@ -330,18 +424,21 @@ def prepare_for_write(obj):
 remember_originals = prepare_for_write  # the older name
 
 
-def assign_slot(obj, slot_index, material):
-    """Put a material on one material slot of the object, keeping the slot's link."""
+def assign_slot(obj, slot_index, material) -> str:
+    """Put a material on one material slot of the object, keeping the slot's link. Returns how the object's
+    swatches are mapped (bridge/uv.ensure_uv_layer)."""
     with modes.object_mode([obj]):
         prepare_for_write(obj)
-        uv.ensure_uv_layer(obj)
+        how = uv.ensure_uv_layer(obj)
         if not obj.material_slots:
             obj.data.materials.append(None)
-        obj.material_slots[slot_index].material = material
+        obj.material_slots[slot_index].material = mapped(material, how)
+    return how
 
 
-def assign_parts(obj, polygon_part, part_materials):
-    """One slot per part: polygon i gets the material of part `polygon_part[i]`."""
+def assign_parts(obj, polygon_part, part_materials) -> str:
+    """One slot per part: polygon i gets the material of part `polygon_part[i]`. Returns how the object's
+    swatches are mapped (bridge/uv.ensure_uv_layer)."""
     polygon_part = np.asarray(polygon_part, dtype=np.int32)
     with modes.object_mode([obj]):
         prepare_for_write(obj)
@@ -349,15 +446,16 @@ def assign_parts(obj, polygon_part, part_materials):
         if len(polygon_part) != len(mesh.polygons):
             raise ColorizerError(f"{obj.name}'s mesh has {len(mesh.polygons)} faces, the plan {len(polygon_part)}: "
                                  f"colorize it again")
-        uv.ensure_uv_layer(obj)
+        how = uv.ensure_uv_layer(obj)
         _drop_object_materials(obj)
         mesh.materials.clear()
         for mat in part_materials:
-            mesh.materials.append(mat)
+            mesh.materials.append(mapped(mat, how))
         for slot in obj.material_slots:
             slot.link = "DATA"
         bridge_mesh.set_material_indices(mesh, polygon_part)
         mesh.update()
+    return how
 
 
 def restore_originals(obj) -> bool:

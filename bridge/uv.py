@@ -1,8 +1,14 @@
-"""The extension's own UV layer: metre-scaled, from the existing map or from xatlas.
+"""The extension's own UV layer: metre-scaled, from the existing map or from xatlas; or none, box-mapped.
 
 Materials sample textures through FCOL_UV, where one UV unit is one metre of
 surface, so a swatch's real-world tile size gives world-scale tiling on any
 object. The object's own maps stay untouched for its original materials.
+
+Two kinds of mesh get no FCOL_UV: one that already has Blender's maximum of
+UV maps (a new one cannot be added, and the user's own are not ours to
+overwrite), and one without a usable map that is too large to unwrap quickly.
+Their swatches are box-projected in object space instead (the materials'
+"box" variant, bridge/materials.py), which tileable swatches suit.
 """
 
 import hashlib
@@ -22,6 +28,12 @@ UV_LAYER = "FCOL_UV"
 MADE_BYTES = 256 * 2**20  # at most this much of them kept (the oldest go first)
 _made: OrderedDict = OrderedDict()  # digest of the geometry, scale and maps -> (how, float32 uvs)
 
+MAX_UV_LAYERS = 8  # Blender's limit: uv_layers.new gives None beyond it
+# Above this many triangles xatlas takes more than about 2 s (measured on library models: a 20k-triangle
+# crib 0.3 s, a 38.6k-triangle sofa 2.2 s; a 110k-face model 29.5 s): such meshes are box-mapped instead.
+UNWRAP_MAX_TRIANGLES = 30_000
+BOX = "box"  # how: no FCOL_UV layer, the swatches box-projected in object space
+
 
 def _layer_uvs(layer, n_loops):
     uvs = np.empty(n_loops * 2, dtype=np.float32)
@@ -30,10 +42,13 @@ def _layer_uvs(layer, n_loops):
 
 
 def ensure_uv_layer(obj) -> str:
-    """Make sure the object has a metre-scaled FCOL_UV layer; returns how it was made."""
+    """Make sure the object has a metre-scaled FCOL_UV layer; returns how it was made ("kept", "existing",
+    "xatlas"), or BOX when the mesh gets none (no room for another map, or too large to unwrap)."""
     mesh = obj.data
     if UV_LAYER in mesh.uv_layers:
         return "kept"
+    if len(mesh.uv_layers) >= MAX_UV_LAYERS:
+        return BOX
     scale = world_area_scale(obj)
     layers = [_layer_uvs(layer, len(mesh.loops)) for layer in mesh.uv_layers]
     digest = _inputs_digest(mesh, scale, layers)
@@ -44,6 +59,8 @@ def ensure_uv_layer(obj) -> str:
     else:
         arrays = read_mesh(mesh)
         how, uvs = _make_uvs(arrays, arrays.polygon_areas * scale, layers)
+        if uvs is None:
+            return how
         _made[digest] = (how, uvs)
         while len(_made) > 1 and sum(u.nbytes for _, u in _made.values()) > MADE_BYTES:
             _made.popitem(last=False)
@@ -73,13 +90,16 @@ def _inputs_digest(mesh, scale, layers) -> bytes:
 
 
 def _make_uvs(arrays, areas_m2, layers) -> tuple:
-    """(how, metre-scaled corner UVs): the first usable map of the mesh, else xatlas's."""
+    """(how, metre-scaled corner UVs): the first usable map of the mesh, else xatlas's; (BOX, None) for a mesh
+    without a usable map that is too large to unwrap quickly."""
     source = None
     for uvs in layers:
         if core_uv.is_usable(uvs, arrays.loop_starts, arrays.loop_totals, arrays.polygon_areas):
             source = ("existing", uvs)
             break
     if source is None:
+        if _triangle_count(arrays.loop_totals) > UNWRAP_MAX_TRIANGLES:
+            return BOX, None
         uvs = core_uv.generate_uvs(arrays.vertices, arrays.loop_vertices, arrays.loop_starts, arrays.loop_totals)
         source = ("xatlas", uvs)
     how, uvs = source
@@ -89,6 +109,17 @@ def _make_uvs(arrays, areas_m2, layers) -> tuple:
     uvs = np.ascontiguousarray(uvs, dtype=np.float32).reshape(-1)
     uvs.setflags(write=False)
     return how, uvs
+
+
+def box_reason(obj) -> str:
+    """Why ensure_uv_layer gives the object no FCOL_UV layer (for a box-mapped one)."""
+    if len(obj.data.uv_layers) >= MAX_UV_LAYERS:
+        return f"it has Blender's maximum of {MAX_UV_LAYERS} UV maps already"
+    return f"{len(obj.data.polygons):,} faces without a usable UV map, too many to unwrap quickly"
+
+
+def _triangle_count(loop_totals) -> int:
+    return int(np.maximum(np.asarray(loop_totals, dtype=np.int64) - 2, 0).sum())
 
 
 def remove_uv_layer(obj):

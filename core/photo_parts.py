@@ -62,6 +62,7 @@ GRABCUT_SIDE = 160
 
 # --- plausibility of a mask --------------------------------------------------------
 MIN_PIXELS = 400          # fewer mask pixels at working size: parts and palettes would be noise
+MIN_SIDE = 2              # an image narrower than this has no piece of furniture to find
 MIN_AREA = 0.12           # GrabCut: under this share of the box, it found a detail, not the object
 MAX_AREA = 0.97           # GrabCut: all but the frame (nothing told apart from the room)
 MIN_BOX_SPAN = 0.45       # GrabCut: the mask's bbox spans at least this share of the box each way,
@@ -123,7 +124,7 @@ def as_image(image) -> np.ndarray:
     if arr.ndim != 3 or arr.shape[2] not in (3, 4):
         raise PhotoObjectError("bad_image", f"expected an RGB image (H, W, 3), got shape {np.shape(image)}")
     h, w = arr.shape[:2]
-    if min(h, w) < 2 or h * w < MIN_PIXELS:
+    if min(h, w) < MIN_SIDE or h * w < MIN_PIXELS:
         # no mask of MIN_PIXELS pixels fits: there cannot be a piece of furniture to find
         raise PhotoObjectError("too_small", f"the image is {w}x{h} pixels: too small to find a piece of furniture "
                                             f"in (at least {MIN_PIXELS} pixels needed)")

@@ -230,6 +230,65 @@ def bench_colorize(repeats):
     }
 
 
+def _midpoint_subdivided(vertices, triangles, at_least):
+    """Every triangle split into four at its edge midpoints, again until there are `at_least` of them."""
+    while len(triangles) < at_least:
+        edges = np.sort(np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), axis=1)
+        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+        ab, bc, ca = (len(vertices) + inverse.reshape(3, -1)).astype(np.int64)
+        vertices = np.vstack([vertices, vertices[unique].mean(axis=1)])
+        a, b, c = triangles.T
+        triangles = np.vstack([np.stack(t, axis=1) for t in ((a, ab, ca), (ab, b, bc), (ca, bc, c), (ab, bc, ca))])
+    return vertices, triangles
+
+
+def bench_colorize_500k(repeats):
+    """colorize_500k_s: Colorize by image of the sample sofa (samples/room, read as fcol_colorize reads it)
+    midpoint-subdivided to 500k+ triangles, without UV maps, in the real Blender: app.colorize.by_image from
+    a cold feature cache, once (repeats unused). Beside it the mapping the result names and the face count."""
+    import tempfile
+
+    import bpy
+
+    import furniture_colorizer as addon
+
+    addon.register()
+    from furniture_colorizer.app import colorize
+    from furniture_colorizer.app.options import Options
+    from furniture_colorizer.bridge import database, segment
+    from furniture_colorizer.cli import scene
+    from furniture_colorizer.core import segmentation
+
+    sofa = scene.load(paths.ROOT / "samples" / "room" / "models" / "sofa2" / "sofa2.obj", category="sofa").objects[0]
+    sofa.data.calc_loop_triangles()
+    co = np.empty(len(sofa.data.vertices) * 3)
+    sofa.data.vertices.foreach_get("co", co)
+    tris = np.empty(len(sofa.data.loop_triangles) * 3, dtype=np.int64)
+    sofa.data.loop_triangles.foreach_get("vertices", tris)
+    vertices, triangles = _midpoint_subdivided(co.reshape(-1, 3), tris.reshape(-1, 3), 500_000)
+    mesh = bpy.data.meshes.new("sofa 500k")
+    mesh.vertices.add(len(vertices))
+    mesh.vertices.foreach_set("co", vertices.astype(np.float32).ravel())
+    mesh.loops.add(triangles.size)
+    mesh.loops.foreach_set("vertex_index", triangles.astype(np.int32).ravel())
+    mesh.polygons.add(len(triangles))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, triangles.size, 3, dtype=np.int32))
+    mesh.polygons.foreach_set("loop_total", np.full(len(triangles), 3, dtype=np.int32))
+    mesh.update()
+    sofa.data = mesh
+    image = next(o for o in sorted(database.get_database().image_objects.values(), key=lambda o: o.id)
+                 if o.category == "sofa" and o.source == "render" and len(o.parts) >= 2)
+    with tempfile.TemporaryDirectory() as features:
+        segment._cache = segmentation.FeatureCache(Path(features))  # cold: this mesh's features never seen
+        start = time.perf_counter()
+        result = colorize.by_image([sofa], image.id, Options())
+        seconds = time.perf_counter() - start
+        segment._cache = None
+    addon.unregister()
+    return {"colorize_500k_s": round(seconds, 3), "colorize_500k_faces": len(mesh.polygons),
+            "colorize_500k_uv_mapping": result.reports[sofa.name]["uv_mapping"]}
+
+
 def bench_recommend(repeats):
     """Recommend scheme's MRF on the sample scenes (samples/scenes), warm, no Blender.
 
@@ -360,7 +419,8 @@ def bench_batch(repeats):
 
 
 BENCHES = {"palette": bench_palette, "segment": bench_segment, "colorize": bench_colorize,
-           "recommend": bench_recommend, "recommend_write": bench_recommend_write, "batch": bench_batch}
+           "recommend": bench_recommend, "recommend_write": bench_recommend_write, "batch": bench_batch,
+           "colorize_500k": bench_colorize_500k}
 
 
 def main(argv=None):
