@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..bridge.colorization import object_category
+from ..bridge.mesh import vertex_problem
 from ..core import roles
 from ..core.errors import ColorizerError
 from . import result
@@ -24,8 +25,10 @@ def usable_meshes(objects, *, what: str = "colorized") -> tuple[list, list]:
         else:
             if obj.mode == "EDIT":
                 obj.update_from_editmode()  # plan on the mesh as the user sees it, not as it was on entering
-            meshes.append(obj)
-            continue
+            why = vertex_problem(obj.data)
+            if why is None:
+                meshes.append(obj)
+                continue
         skipped.append(result.Notice(result.SKIPPED, f"{obj.name} ({why})", (obj.name,)))
     if not meshes:
         raise ColorizerError(f"No selected object can be {what}: " + ", ".join(n.text for n in skipped))

@@ -84,6 +84,9 @@ def check_colorizable(obj, category, image_object) -> None:
         raise ColorizerError(f"{obj.name} is in Edit Mode: go back to Object Mode first")
     if len(obj.data.polygons) == 0:
         raise ColorizerError(f"{obj.name} has no faces to colorize")
+    problem = mesh.vertex_problem(obj.data)
+    if problem:
+        raise ColorizerError(f"{obj.name} has {problem}")
     if not category or category == NO_CATEGORY:
         raise ColorizerError(f"{obj.name} has no furniture category: set one in the Object panel or guess it")
     if category not in roles.BY_NAME:

@@ -92,6 +92,22 @@ def set_material_indices(mesh, indices) -> None:
         mesh.polygons.foreach_set("material_index", indices)
 
 
+# Farther than this from its origin a vertex is not furniture, and squared (surface areas, unwrapping) it
+# would overflow Blender's 32-bit floats: xatlas never returns on a mesh 1e25 units wide.
+MAX_COORDINATE = 1e9
+
+
+def vertex_problem(mesh) -> str | None:
+    """Why the mesh's vertex positions cannot be worked on (not finite numbers, absurdly far), or None."""
+    positions, _ = positions_and_corners(mesh)
+    if not np.all(np.isfinite(positions)):
+        return "vertices at infinite or undefined positions"
+    far = float(np.abs(positions).max()) if len(positions) else 0.0
+    if far > MAX_COORDINATE:
+        return f"vertices {far:.0e} units from its origin, farther than {MAX_COORDINATE:.0e}"
+    return None
+
+
 def world_area_scale(obj) -> float:
     """Factor from local to world surface area (exact for uniform scale)."""
     det = abs(obj.matrix_world.to_3x3().determinant())

@@ -83,13 +83,18 @@ def collect_jobs(args) -> list:
 
 
 def check_out(out: Path) -> None:
+    """The output folder takes new files and has room, and results.jsonl is not read-only; JobError if not."""
+    from ..core.errors import ColorizerError
+    from .writable import check_folder, check_writable
+
     try:
         out.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(dir=out, prefix=".write-test-")
-        os.close(fd)
-        os.remove(name)
+        check_folder(out, f"the output folder {out}")
+        check_writable(ResultsFile(out).path, "the results file")
     except OSError as exc:
         raise JobError(f"the output folder {out} is not writable: {exc.strerror or exc}") from None
+    except ColorizerError as exc:
+        raise JobError(str(exc)) from None
 
 
 # --- one job ---------------------------------------------------------------------------------------
@@ -130,7 +135,12 @@ def save_outputs(args, stem: str, objects) -> tuple[dict, dict]:
     outputs, timings = {}, {}
     start = time.perf_counter()
     target, tmp = args.out / f"{stem}.blend", args.out / f".{stem}.tmp{os.getpid()}.blend"
-    bpy.ops.wm.save_as_mainfile(filepath=str(tmp.resolve()), copy=True)
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=str(tmp.resolve()), copy=True)
+    except RuntimeError:
+        for partial in (tmp, Path(f"{tmp}@")):  # a write that failed (a full disk) leaves no partial file
+            partial.unlink(missing_ok=True)
+        raise
     os.replace(tmp, target)
     timings["save"] = round(time.perf_counter() - start, 3)
     outputs["blend"] = str(target)
@@ -139,7 +149,12 @@ def save_outputs(args, stem: str, objects) -> tuple[dict, dict]:
         if bpy.context.scene.camera is None:
             render.frame_objects(objects)
         image, tmp = args.out / f"{stem}.png", args.out / f".{stem}.tmp{os.getpid()}.png"
-        render.render_still(tmp, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples)
+        try:
+            render.render_still(tmp, engine=args.engine, resolution=tuple(args.resolution),
+                                samples=args.render_samples)
+        except (RuntimeError, OSError):
+            tmp.unlink(missing_ok=True)
+            raise
         os.replace(tmp, image)
         timings["render"] = round(time.perf_counter() - start, 3)
         outputs["render"] = str(image)
@@ -239,7 +254,10 @@ def run_worker(args, jobs, label="") -> bool:
             for record in records:
                 record["peak_rss_mb"] = peak_rss_mb()
                 record["worker"] = os.getpid()
-                results.append(record)
+                try:
+                    results.append(record)
+                except OSError as exc:  # a disk that filled up: stop, every job not recorded is redone next run
+                    raise JobError(f"cannot record a result in {results.path}: {exc.strerror or exc}") from None
                 all_ok &= record["status"] == "ok"
                 status = record["status"] + ("" if record["status"] == "ok" else f": {record.get('error')}")
         elapsed = time.perf_counter() - begin
@@ -323,7 +341,11 @@ def main(argv) -> int:
         return cli_args.REFUSED
     begin = time.perf_counter()
     ok_before = ResultsFile(args.out).ok_keys()
-    ok = run_parallel(args, jobs) if args.jobs > 1 else run_worker(args, jobs)
+    try:
+        ok = run_parallel(args, jobs) if args.jobs > 1 else run_worker(args, jobs)
+    except JobError as exc:
+        error(exc)
+        return cli_args.REFUSED
     if args.json:
         print_json(summary(args, jobs, ok_before, time.perf_counter() - begin))
     return cli_args.OK if ok else cli_args.FAILED

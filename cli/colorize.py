@@ -88,11 +88,12 @@ def render(args, objects, path: Path) -> str:
 
 
 def run(args) -> dict:
-    import bpy
-
     from ..app import colorize
-    from . import scene
+    from . import scene, writable
 
+    for option, path in (("--save", args.save), ("--render", args.render)):
+        if path is not None:  # before any work: a result that cannot be written is not worth making
+            writable.check_writable(path, option)
     start = time.perf_counter()
     options = cli_args.options_from(args)
     loaded = scene.load(args.model or args.blend or args.room, category=args.category, unit=args.unit, up=args.up)
@@ -108,8 +109,7 @@ def run(args) -> dict:
     else:
         result = colorize.scene_by_example(objects, args.scene_record, options)
     if args.save:
-        args.save.parent.mkdir(parents=True, exist_ok=True)
-        bpy.ops.wm.save_as_mainfile(filepath=str(args.save.resolve()), copy=True)
+        writable.save_blend(args.save)
         extra["saved"] = str(args.save)
     if args.render:
         extra["render"] = render(args, objects, args.render)

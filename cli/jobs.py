@@ -90,9 +90,24 @@ def _scene_files(folder: Path) -> list:
     return sorted(set(folder.rglob("*.blend")) | set(folder.rglob("scene.json")))
 
 
+def _job_list_text(path: Path) -> str:
+    """The job list's text; JobError for one that is empty or not text (a binary file named .jsonl)."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise JobError(f"the job list {path} cannot be read: {exc.strerror or exc}") from None
+    if not data.strip():
+        raise JobError(f"the job list {path} is empty ({len(data)} bytes): no jobs in it")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise JobError(f"the job list {path} is not text (byte {exc.start} of {len(data)} is not UTF-8): "
+                       "one JSON object per line expected") from None
+
+
 def _from_job_list(path: Path, defaults: dict) -> list:
     jobs = []
-    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+    for n, line in enumerate(_job_list_text(path).splitlines(), 1):
         if not line.strip():
             continue
         where = {"source": str(path), "line": n}

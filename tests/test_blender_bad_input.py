@@ -10,16 +10,9 @@ bpy = pytest.importorskip("bpy")
 
 pytestmark = pytest.mark.blender
 
-PHOTO = Path(__file__).resolve().parents[2] / "shared" / "data" / "photos" / "coco_indoor" / "images" / "000000000110.jpg"
+from scene_state import PHOTOS, scene_state as _scene_state  # noqa: E402
 
-
-def _scene_state():
-    return (
-        sorted(m.name for m in bpy.data.materials),
-        sorted(i.name for i in bpy.data.images),
-        {o.name: [s.material.name if s.material else None for s in o.material_slots] for o in bpy.data.objects},
-        tuple(tuple(c) for c in bpy.context.scene.fcol.theme()),
-    )
+PHOTO = PHOTOS / "000000000110.jpg"
 
 
 @pytest.fixture

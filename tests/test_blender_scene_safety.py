@@ -16,12 +16,14 @@ from furniture_colorizer.core.errors import ColorizerError  # noqa: E402
 from furniture_colorizer.core.palette import parse_theme  # noqa: E402
 from furniture_colorizer.core.textures import TextureLibrary  # noqa: E402
 
+from scene_state import ROOM, ROOT, THEME  # noqa: E402
+from scene_state import object_state as _state  # noqa: E402
+from scene_state import only as _only  # noqa: E402
+from scene_state import scene_state as _scene_state  # noqa: E402
+
 pytestmark = pytest.mark.blender
 
-ROOT = Path(__file__).resolve().parents[1]
-ROOM = ROOT / "samples" / "room" / "room.json"
 BUNDLED_TEXTURES = ROOT / "database" / "textures"
-THEME = "#2F3E46 #CAD2C5 #84A98C #52796F #E9C46A"
 
 
 # --- scenes ---------------------------------------------------------------------------------------
@@ -50,30 +52,6 @@ def twins(room):
     assert sofa.data.users == 2
     _only(sofa)
     return sofa, twin
-
-
-def _only(*objects):
-    for other in bpy.context.view_layer.objects:
-        other.select_set(other in objects)
-    bpy.context.view_layer.objects.active = objects[0]
-    return objects[0]
-
-
-def _state(obj):
-    """Everything a write may touch: the mesh, its slots and links, every face's slot, the UV layers."""
-    mesh = obj.data
-    indices = np.empty(len(mesh.polygons), dtype=np.int32)
-    mesh.polygons.foreach_get("material_index", indices)
-    return {
-        "mesh": mesh.name,
-        "slots": [s.material.name if s.material else None for s in obj.material_slots],
-        "links": [s.link for s in obj.material_slots],
-        "data_materials": [m.name if m else None for m in mesh.materials],
-        "indices": indices.tolist(),
-        "uv_layers": [layer.name for layer in mesh.uv_layers],
-        "active_uv": mesh.uv_layers.active_index,
-        "attributes": sorted(a.name for a in mesh.attributes if not a.name.startswith(".")),  # not internal ones
-    }
 
 
 def _swatch_materials():
@@ -195,15 +173,6 @@ def broken_library(tmp_path):
     root = tmp_path / "textures"
     shutil.copytree(BUNDLED_TEXTURES, root)
     return root
-
-
-def _scene_state():
-    return (
-        sorted(m.name for m in bpy.data.materials),
-        sorted(i.name for i in bpy.data.images),
-        sorted(m.name for m in bpy.data.meshes),
-        {o.name: _state(o) for o in bpy.data.objects if o.type == "MESH"},
-    )
 
 
 def test_check_swatches_names_the_missing_image_and_loads_nothing(empty_scene, broken_library):

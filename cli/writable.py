@@ -1,0 +1,67 @@
+"""Where a command writes, checked before any work; a .blend written whole or not at all.
+
+A command that loads, segments and colorizes for a minute and then cannot
+write its result has wasted the minute and says so in a traceback. So every
+output path is checked first, each refusal naming it: its folder exists and
+takes a new file, the file itself is not marked read-only (a rename would
+replace it all the same), and the disk has room for a scene.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import stat
+import tempfile
+from pathlib import Path
+
+from ..core.errors import ColorizerError
+
+# A colorized scene's .blend (the sample room, textures referenced, not packed) is about 1 MiB: less free
+# space than this cannot hold one.
+MIN_FREE_BYTES = 2 * 2**20
+
+
+def check_writable(path, option: str) -> None:
+    """Raise ColorizerError naming `path` (given as `option`) unless a file can be written there now."""
+    path = Path(path)
+    folder = path.parent
+    if path.is_dir():
+        raise ColorizerError(f"{option} {path} is a folder, not a file")
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise ColorizerError(f"{option} {path}: the folder {folder} {what}")
+    if path.exists() and not path.stat().st_mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH):
+        raise ColorizerError(f"{option} {path} is read-only")
+    check_folder(folder, f"{option} {path}: the folder {folder}")
+
+
+def check_folder(folder, named: str) -> None:
+    """Raise ColorizerError starting with `named` unless `folder` takes a new file and has room for a scene."""
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".fcol-write-test-")
+        os.close(fd)
+        os.remove(probe)
+    except OSError as exc:
+        raise ColorizerError(f"{named} is not writable ({exc.strerror or exc})") from None
+    free = shutil.disk_usage(folder).free
+    if free < MIN_FREE_BYTES:
+        raise ColorizerError(f"{named} is on a disk with {free // 1024} KiB free, less than the "
+                             f"{MIN_FREE_BYTES // 2**20} MiB a scene needs")
+
+
+def save_blend(path) -> Path:
+    """Save a copy of the open scene as `path`, whole or not at all: Blender writes `path@` and renames it
+    over `path` once complete; on a failure (a disk that fills up) the partial `path@` is removed and
+    ColorizerError names the path."""
+    import bpy
+
+    target = Path(path).resolve()
+    partial = Path(str(target) + "@")
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=str(target), copy=True)
+    except RuntimeError as exc:
+        partial.unlink(missing_ok=True)
+        lines = [line for line in str(exc).splitlines() if line.strip()]
+        raise ColorizerError(f"could not write {path}: {lines[-1].strip() if lines else 'write failed'}") from None
+    return target
