@@ -141,3 +141,48 @@ def consistent(obj) -> list:
     if not obj.fcol.has_originals and uv.UV_LAYER in mesh.uv_layers:
         problems.append(f"{obj.name}: an {uv.UV_LAYER} layer without originals to restore")
     return problems
+
+
+# --- the sample room, as the panel's user has it ------------------------------------------------------
+
+def build_room() -> dict:
+    """The sample room in an empty scene, categories guessed, the theme set, the sofa selected and active;
+    by name."""
+    import bpy
+
+    from furniture_colorizer.bridge import scene_builder
+
+    objects = scene_builder.build_room(ROOM)
+    only(*objects)
+    assert bpy.ops.fcol.guess_object_categories() == {"FINISHED"}
+    assert bpy.ops.fcol.theme_from_hex(codes=THEME) == {"FINISHED"}
+    room = {obj.name: obj for obj in objects}
+    only(room["Sofa"])
+    return room
+
+
+def sofa_image():
+    """A render sofa image object with two or more parts, all of categories the library has swatches of."""
+    from furniture_colorizer.bridge import colorization, library
+    from furniture_colorizer.core import part_swatches
+
+    have = library.get_library().categories()
+    for io in sorted(colorization.get_database().of_category("sofa", "render"), key=lambda o: o.id):
+        if len(io.parts) >= 2 and all(part_swatches.part_material(p) in have for p in io.parts):
+            return io
+    raise AssertionError("the database has no render sofa with two or more parts")
+
+
+def colorize_sofa():
+    import bpy
+
+    return bpy.ops.fcol.colorize_by_image(image_object=sofa_image().id)
+
+
+def retexture_selected():
+    import bpy
+
+    return bpy.ops.fcol.retexture_by_theme()
+
+
+ACTIONS = {"colorize": colorize_sofa, "retexture": retexture_selected}

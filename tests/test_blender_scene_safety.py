@@ -20,6 +20,7 @@ from scene_state import ROOM, ROOT, THEME  # noqa: E402
 from scene_state import object_state as _state  # noqa: E402
 from scene_state import only as _only  # noqa: E402
 from scene_state import scene_state as _scene_state  # noqa: E402
+from scene_state import sofa_image as _sofa_image  # noqa: E402
 
 pytestmark = pytest.mark.blender
 
@@ -56,15 +57,6 @@ def twins(room):
 
 def _swatch_materials():
     return sorted(m.name for m in bpy.data.materials if materials.MATERIAL_KEY in m)
-
-
-def _sofa_image():
-    """A render sofa image object with two or more parts, all of categories the library has swatches of."""
-    have = library.get_library().categories()
-    for io in sorted(colorization.get_database().of_category("sofa", "render"), key=lambda o: o.id):
-        if len(io.parts) >= 2 and all(part_swatches.part_material(p) in have for p in io.parts):
-            return io
-    pytest.fail("the database has no render sofa with two or more parts")
 
 
 def _edit(obj):

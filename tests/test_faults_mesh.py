@@ -1,0 +1,200 @@
+"""Mesh limits, through the panel's operators on the sample room's sofa: UV map count, size, vertex values,
+topology, modifiers, shape keys, mirroring, instancing.
+
+Each situation either works, leaves a consistent scene and restores exactly (every hash of the sofa as it
+was, the rest of the room untouched throughout), or is refused with one message and changes nothing.
+"""
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from furniture_colorizer.bridge import materials, uv  # noqa: E402
+from scene_state import ACTIONS, build_room, consistent, object_hashes, only, scene_state  # noqa: E402
+
+pytestmark = pytest.mark.blender
+
+
+@pytest.fixture
+def room(empty_scene):
+    return build_room()
+
+
+def _fill_uv_maps(mesh):
+    while len(mesh.uv_layers) < uv.MAX_UV_LAYERS:
+        layer = mesh.uv_layers.new(name=f"Bake {len(mesh.uv_layers)}")
+        layer.data.foreach_set("uv", np.random.default_rng(len(mesh.uv_layers)).random(len(mesh.loops) * 2))
+
+
+def _subdivided_without_uvs(sofa):
+    """The sofa's mesh subdivided once (applied) past what is unwrapped quickly, its UV maps removed."""
+    modifier = sofa.modifiers.new("Subdivision", "SUBSURF")
+    modifier.levels = 1
+    bpy.ops.object.modifier_apply(modifier=modifier.name)
+    while sofa.data.uv_layers:
+        sofa.data.uv_layers.remove(sofa.data.uv_layers[0])
+
+
+def _subdivided(sofa):
+    modifier = sofa.modifiers.new("Subdivision", "SUBSURF")
+    modifier.levels = 1
+    bpy.ops.object.modifier_apply(modifier=modifier.name)
+
+
+def _modifier_stack(sofa):
+    sofa.modifiers.new("Subdivision", "SUBSURF").levels = 1
+    array = sofa.modifiers.new("Array", "ARRAY")
+    array.count = 2
+
+
+def _shape_keys(sofa):
+    sofa.shape_key_add(name="Basis")
+    key = sofa.shape_key_add(name="Sagging")
+    co = np.empty(len(key.data) * 3, dtype=np.float32)
+    key.data.foreach_get("co", co)
+    key.data.foreach_set("co", co * np.float32(0.9))
+    key.value = 0.7
+
+
+def _loose_geometry(sofa):
+    import bmesh
+
+    bm = bmesh.new()
+    bm.from_mesh(sofa.data)
+    a, b = bm.verts.new((0.0, 0.0, 3.0)), bm.verts.new((0.1, 0.0, 3.0))
+    bm.edges.new((a, b))
+    bm.verts.new((0.5, 0.5, 3.0))
+    bm.to_mesh(sofa.data)
+    bm.free()
+
+
+def _degenerate_faces(sofa):
+    """The first 50 faces collapsed onto a point each (zero area), as broken exports have them."""
+    mesh = sofa.data
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3)
+    for poly in list(mesh.polygons)[:50]:
+        co[list(poly.vertices)] = co[poly.vertices[0]]
+    mesh.vertices.foreach_set("co", co.ravel())
+    mesh.update()
+
+
+def _far_vertex(sofa):
+    sofa.data.vertices[0].co.x = 1e6  # far, but still a number an area can be computed from
+
+
+def _mirrored(sofa):
+    sofa.scale = (-1.0, 1.0, 1.0)
+    bpy.context.view_layer.update()
+
+
+WORKS = {
+    "eight UV maps": lambda sofa: _fill_uv_maps(sofa.data),
+    "high poly without UVs": _subdivided_without_uvs,
+    "high poly with its UVs": _subdivided,
+    "unapplied modifiers": _modifier_stack,
+    "shape keys": _shape_keys,
+    "loose vertices and edges": _loose_geometry,
+    "zero-area faces": _degenerate_faces,
+    "a vertex 1e6 away": _far_vertex,
+    "mirrored by a negative scale": _mirrored,
+}
+BOX_MAPPED = {"eight UV maps", "high poly without UVs"}
+
+
+@pytest.mark.parametrize("action", sorted(ACTIONS))
+@pytest.mark.parametrize("situation", list(WORKS))
+def test_the_action_works_leaves_a_consistent_scene_and_restores_exactly(room, situation, action):
+    sofa = room["Sofa"]
+    WORKS[situation](sofa)
+    only(sofa)
+    before = object_hashes(sofa)
+    others = {name: object_hashes(o) for name, o in room.items() if o is not sofa}
+    assert ACTIONS[action]() == {"FINISHED"}
+    assert consistent(sofa) == []
+    assert {name: object_hashes(o) for name, o in room.items() if o is not sofa} == others
+    boxed = situation in BOX_MAPPED
+    assert materials.wears_box_mapped(sofa) == boxed
+    assert (uv.UV_LAYER in sofa.data.uv_layers) != boxed
+    assert before["uv_data"].items() <= object_hashes(sofa)["uv_data"].items()  # the user's maps untouched
+    assert bpy.ops.fcol.restore_originals() == {"FINISHED"}
+    assert object_hashes(sofa) == before
+    assert not [m for m in bpy.data.materials if materials.MATERIAL_KEY in m]
+
+
+def test_a_box_mapped_sofa_says_so_and_picks_alternatives_box_mapped(room):
+    from furniture_colorizer.app import colorize
+    from furniture_colorizer.app.options import Options
+    from scene_state import sofa_image
+
+    sofa = room["Sofa"]
+    _fill_uv_maps(sofa.data)
+    done = colorize.by_image([sofa], sofa_image().id, Options())
+    assert done.reports["Sofa"]["uv_mapping"] == uv.BOX
+    (notice,) = [n for n in done.notices if n.kind == "box_mapped"]
+    assert "Sofa" in notice.text and "maximum of 8 UV maps" in notice.text and notice in done.warnings
+    tex = next(n for n in sofa.material_slots[0].material.node_tree.nodes if n.type == "TEX_IMAGE")
+    assert tex.projection == "BOX" and tex.inputs["Vector"].is_linked
+    assert bpy.ops.fcol.pick_part_swatch(part=0) == {"FINISHED"}
+    assert materials.wears_box_mapped(sofa) and consistent(sofa) == []
+
+
+def test_a_sofa_already_colorized_keeps_its_own_map_when_the_others_fill_up(room):
+    sofa = room["Sofa"]
+    ACTIONS["colorize"]()
+    _fill_uv_maps(sofa.data)  # the user bakes into every free map afterwards
+    maps = object_hashes(sofa)["uv_data"]
+    assert ACTIONS["colorize"]() == {"FINISHED"}
+    assert object_hashes(sofa)["uv_data"] == maps  # FCOL_UV reused, no map rewritten
+    assert not materials.wears_box_mapped(sofa) and consistent(sofa) == []
+
+
+def _nan_vertex(sofa):
+    sofa.data.vertices[0].co.x = float("nan")
+
+
+def _huge_coordinates(sofa):
+    from mathutils import Matrix
+
+    sofa.data.transform(Matrix.Scale(1e25, 4))  # unwrapping such a mesh never returns
+
+
+def _instance_only(room):
+    """The sofa in a collection of its own, shown only through an instancing empty, which is selected."""
+    sofa = room["Sofa"]
+    collection = bpy.data.collections.new("Sofa set")
+    collection.objects.link(sofa)
+    empty = bpy.data.objects.new("Sofa instance", None)
+    empty.instance_type = "COLLECTION"
+    empty.instance_collection = collection
+    bpy.context.collection.objects.link(empty)
+    return empty
+
+
+REFUSED = {
+    "a NaN vertex": (_nan_vertex, "infinite or undefined"),
+    "coordinates of 1e25": (_huge_coordinates, "farther than 1e\\+09"),
+}
+
+
+@pytest.mark.parametrize("action", sorted(ACTIONS))
+@pytest.mark.parametrize("situation", list(REFUSED))
+def test_unusable_vertices_are_refused_and_change_nothing(room, situation, action):
+    spoil, message = REFUSED[situation]
+    spoil(room["Sofa"])
+    only(room["Sofa"])
+    before = scene_state()
+    with pytest.raises(RuntimeError, match=message):
+        ACTIONS[action]()
+    assert scene_state() == before
+
+
+@pytest.mark.parametrize("action", sorted(ACTIONS))
+def test_an_instancing_empty_alone_is_refused_and_changes_nothing(room, action):
+    only(_instance_only(room))
+    before = scene_state()
+    with pytest.raises(RuntimeError, match="not a mesh"):
+        ACTIONS[action]()
+    assert scene_state() == before
