@@ -464,22 +464,34 @@ def restore_originals(obj) -> bool:
     Slots (materials and links), every polygon's material index and the UV
     layers come back; an object that got its own copy of a shared mesh gets
     the shared mesh back and the copy is removed (kept, with its materials
-    restored, when its geometry was edited since).
+    restored, when its geometry was edited since). Objects that came to share
+    the written mesh since (a linked duplicate made afterwards) are restored
+    with it, their object-linked slots too.
     """
     state = obj.fcol
     if not state.has_originals:
         return False
     with modes.object_mode([obj]):
+        sharing = [o for o in bpy.data.objects if o.data == obj.data and o != obj and o.fcol.has_originals]
         _restore_in_place(obj)
-        shared = state.get(ORIGINAL_MESH)
-        if shared is not None and _same_geometry(obj.data, shared):
-            _swap_back(obj, shared)
-        if ORIGINAL_MESH in state:
-            del state[ORIGINAL_MESH]
-        state.originals.clear()
-        state.slots.clear()
-        state.has_originals = False
+        for restored in [obj] + sharing:
+            if restored != obj:
+                _restore_links(restored)
+            _forget_originals(restored)
     return True
+
+
+def _forget_originals(obj) -> None:
+    """After its mesh was restored: the shared mesh it had back (unless edited since), its record cleared."""
+    state = obj.fcol
+    shared = state.get(ORIGINAL_MESH)
+    if shared is not None and _same_geometry(obj.data, shared):
+        _swap_back(obj, shared)
+    if ORIGINAL_MESH in state:
+        del state[ORIGINAL_MESH]
+    state.originals.clear()
+    state.slots.clear()
+    state.has_originals = False
 
 
 def _restore_in_place(obj):

@@ -14,7 +14,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 ROOM = ROOT / "samples" / "room" / "room.json"
 SOFA_OBJ = ROOT / "samples" / "room" / "models" / "sofa2" / "sofa2.obj"
-PHOTOS = ROOT.parents[1] / "shared" / "data" / "photos" / "coco_indoor" / "images"
+PHOTOS = ROOT.parent / "shared" / "data" / "photos" / "coco_indoor" / "images"
 THEME = "#2F3E46 #CAD2C5 #84A98C #52796F #E9C46A"
 
 # The value property of each attribute data type, for reading its data.
