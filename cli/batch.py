@@ -42,6 +42,7 @@ from .output import error, print_json, stdout_to_stderr
 from .process import end_with_parent, peak_rss_mb
 from .recommend import add_theme_strength
 from .results import ResultsFile
+from .writable import save_blend
 
 COMMAND = "fcol_batch"
 
@@ -134,14 +135,8 @@ def save_outputs(args, stem: str, objects) -> tuple[dict, dict]:
 
     outputs, timings = {}, {}
     start = time.perf_counter()
-    target, tmp = args.out / f"{stem}.blend", args.out / f".{stem}.tmp{os.getpid()}.blend"
-    try:
-        bpy.ops.wm.save_as_mainfile(filepath=str(tmp.resolve()), copy=True)
-    except RuntimeError:
-        for partial in (tmp, Path(f"{tmp}@")):  # a write that failed (a full disk) leaves no partial file
-            partial.unlink(missing_ok=True)
-        raise
-    os.replace(tmp, target)
+    target = args.out / f"{stem}.blend"
+    save_blend(target)  # whole or not at all: a write that fails (a full disk) leaves no partial file
     timings["save"] = round(time.perf_counter() - start, 3)
     outputs["blend"] = str(target)
     if args.render:

@@ -51,17 +51,24 @@ def check_folder(folder, named: str) -> None:
 
 
 def save_blend(path) -> Path:
-    """Save a copy of the open scene as `path`, whole or not at all: Blender writes `path@` and renames it
-    over `path` once complete; on a failure (a disk that fills up) the partial `path@` is removed and
-    ColorizerError names the path."""
+    """Save a copy of the open scene as `path`, whole or not at all, else ColorizerError naming the path.
+
+    The copy is written under a temporary name beside `path`, read back, and only then renamed over it:
+    Blender reports success for a file its compressed writer could not finish (a disk that filled up, a
+    file size limit), so what tells a whole .blend is that it reads (its DNA block is written last).
+    """
     import bpy
 
     target = Path(path).resolve()
-    partial = Path(str(target) + "@")
+    partial = target.with_name(f".{target.stem}.tmp{os.getpid()}{target.suffix}")
     try:
-        bpy.ops.wm.save_as_mainfile(filepath=str(target), copy=True)
-    except RuntimeError as exc:
-        partial.unlink(missing_ok=True)
-        lines = [line for line in str(exc).splitlines() if line.strip()]
-        raise ColorizerError(f"could not write {path}: {lines[-1].strip() if lines else 'write failed'}") from None
+        bpy.ops.wm.save_as_mainfile(filepath=str(partial), copy=True)
+        with bpy.data.libraries.load(str(partial)) as _:
+            pass
+        os.replace(partial, target)
+    except (RuntimeError, OSError) as exc:
+        for leftover in (partial, Path(f"{partial}@")):
+            leftover.unlink(missing_ok=True)
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        raise ColorizerError(f"could not write {path}: {lines[-1] if lines else 'the write failed'}") from None
     return target
