@@ -91,9 +91,7 @@ def run(args) -> dict:
     from ..app import colorize
     from . import scene, writable
 
-    for option, path in (("--save", args.save), ("--render", args.render)):
-        if path is not None:  # before any work: a result that cannot be written is not worth making
-            writable.check_writable(path, option)
+    writable.check_output_options(args)  # before any work: a result that cannot be written is not worth making
     start = time.perf_counter()
     options = cli_args.options_from(args)
     loaded = scene.load(args.model or args.blend or args.room, category=args.category, unit=args.unit, up=args.up)

@@ -64,9 +64,10 @@ def run(args) -> dict:
 
     from ..app import recommend
     from .colorize import render
-    from . import scene
+    from . import scene, writable
     from .theme import theme_colors
 
+    writable.check_output_options(args)  # before any work
     theme, given = theme_colors(args.theme)
     options = cli_args.options_from(args, scheme_beta=args.beta, scheme_gamma=args.gamma, scheme_count=args.samples,
                                    theme_strength=args.theme_strength)
@@ -78,8 +79,7 @@ def run(args) -> dict:
         out.update(changed=applied.changed, reports=applied.reports, message=result.message + "; " + applied.message)
         out["data"] = {**out["data"], "applied": args.apply - 1}
     if args.save:
-        args.save.parent.mkdir(parents=True, exist_ok=True)
-        bpy.ops.wm.save_as_mainfile(filepath=str(args.save.resolve()), copy=True)
+        writable.save_blend(args.save)
         out["saved"] = str(args.save)
     if args.render:
         out["render"] = render(args, scene.categorised(loaded.objects), args.render)

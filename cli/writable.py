@@ -22,6 +22,14 @@ from ..core.errors import ColorizerError
 MIN_FREE_BYTES = 2 * 2**20
 
 
+def check_output_options(args, names=("save", "render")) -> None:
+    """check_writable for each of the command's output options that is given (--save, --render)."""
+    for name in names:
+        path = getattr(args, name, None)
+        if path is not None:
+            check_writable(path, f"--{name}")
+
+
 def check_writable(path, option: str) -> None:
     """Raise ColorizerError naming `path` (given as `option`) unless a file can be written there now."""
     path = Path(path)

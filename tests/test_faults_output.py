@@ -117,6 +117,17 @@ def test_colorize_refuses_a_place_it_cannot_write_before_any_work(addon, capfd, 
     assert files_state(tmp_path) == before
 
 
+@pytest.mark.parametrize("situation", ["missing folder", "read-only file"])
+def test_recommend_refuses_a_place_it_cannot_write_before_any_work(addon, capfd, tmp_path, situation):
+    from furniture_colorizer import cli
+
+    path = tmp_path / "nowhere" / "room.blend" if situation == "missing folder" else _read_only_file(tmp_path)
+    before = files_state(tmp_path)
+    code = cli.HANDLERS["fcol_recommend"]([str(BEDROOM), "--theme", "ncp-001", "--save", str(path)])
+    _refused(code, *capfd.readouterr(), path)
+    assert files_state(tmp_path) == before
+
+
 def test_colorize_refuses_a_read_only_folder(addon, capfd, read_only_folder, sofa_image):
     path = read_only_folder / "sofa.blend"
     _refused(*_colorize(capfd, sofa_image, "--save", path), path, "not writable")
