@@ -232,8 +232,10 @@ def mapped(material, how):
         return material
     key = material[MATERIAL_KEY] + BOX_SUFFIX
     box = _find_material(key)
-    if box is not None:
+    if box is not None and _images_of(box) == _images_of(material):
         return box
+    if box is not None:  # its image deleted or replaced since: made again from the checked material
+        _retire(box)
     box = material.copy()
     box.name = f"{material.name} (box)"
     box[MATERIAL_KEY] = key
@@ -256,6 +258,11 @@ def mapped(material, how):
         tex.projection = "BOX"
         tex.projection_blend = 0.2  # softens the seams where the projection turns
     return box
+
+
+def _images_of(mat) -> list:
+    tree = node_tree(mat)
+    return [n.image for n in tree.nodes if n.type == "TEX_IMAGE"] if tree else []
 
 
 def wears_box_mapped(obj) -> bool:
@@ -564,8 +571,7 @@ def _same_geometry(a, b) -> bool:
 def purge_unused_swatch_materials():
     """Remove swatch materials (and their images) that nothing uses any more."""
     for mat in [m for m in bpy.data.materials if MATERIAL_KEY in m and m.users == 0]:
-        tree = node_tree(mat)
-        images = [n.image for n in tree.nodes if n.type == "TEX_IMAGE" and n.image] if tree else []
+        images = [image for image in _images_of(mat) if image]
         bpy.data.materials.remove(mat)
         for image in images:
             if image.users == 0:

@@ -107,6 +107,17 @@ def test_a_spoiled_swatch_material_is_rebuilt_not_reused(room, edit):
     assert object_hashes(sofa) == room["before"]
 
 
+@pytest.mark.parametrize("edit", ["image deleted", "material deleted"])
+def test_a_spoiled_box_mapped_swatch_material_is_rebuilt(empty_scene, edit):
+    sofa = build_room()["Sofa"]
+    while len(sofa.data.uv_layers) < uv.MAX_UV_LAYERS:
+        sofa.data.uv_layers.new(name=f"Bake {len(sofa.data.uv_layers)}")
+    assert colorize_sofa() == {"FINISHED"} and materials.wears_box_mapped(sofa)
+    REBUILT[edit](sofa)
+    assert colorize_sofa() == {"FINISHED"}
+    assert materials.wears_box_mapped(sofa) and consistent(sofa) == []
+
+
 def _rename_image(sofa):
     _swatch_nodes(sofa)[0].image.name = "my favourite fabric"
 
