@@ -244,8 +244,10 @@ def _midpoint_subdivided(vertices, triangles, at_least):
 
 def bench_colorize_500k(repeats):
     """colorize_500k_s: Colorize by image of the sample sofa (samples/room, read as fcol_colorize reads it)
-    midpoint-subdivided to 500k+ triangles, without UV maps, in the real Blender: app.colorize.by_image from
-    a cold feature cache, once (repeats unused). Beside it the mapping the result names and the face count."""
+    midpoint-subdivided to 500k+ triangles, without UV maps, in the real Blender: app.colorize.by_image once
+    (repeats unused), the mesh's features never seen (a cold feature cache), the database, classifiers and
+    texture library loaded before as after any first action of a session. Beside it the mapping the result
+    names and the face count."""
     import tempfile
 
     import bpy
@@ -255,7 +257,7 @@ def bench_colorize_500k(repeats):
     addon.register()
     from furniture_colorizer.app import colorize
     from furniture_colorizer.app.options import Options
-    from furniture_colorizer.bridge import database, segment
+    from furniture_colorizer.bridge import database, library, segment
     from furniture_colorizer.cli import scene
     from furniture_colorizer.core import segmentation
 
@@ -278,6 +280,7 @@ def bench_colorize_500k(repeats):
     sofa.data = mesh
     image = next(o for o in sorted(database.get_database().image_objects.values(), key=lambda o: o.id)
                  if o.category == "sofa" and o.source == "render" and len(o.parts) >= 2)
+    segment.get_classifiers(), library.get_library()
     with tempfile.TemporaryDirectory() as features:
         segment._cache = segmentation.FeatureCache(Path(features))  # cold: this mesh's features never seen
         start = time.perf_counter()
