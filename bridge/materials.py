@@ -153,15 +153,14 @@ def swatch_material(swatch, tint=None):
     if tint is not None:
         tint = parse_hex(to_hex(tint))  # the colour the key names, so a reused material is the same
     key = swatch.id if tint is None else f"{swatch.id}@{to_hex(tint)[1:]}"
-    mat = _find_material(key)
-    if mat is not None:
-        if _still_shows(mat, swatch.image_path):
-            return mat
-        _retire(mat)
-        box = _find_material(key + BOX_SUFFIX)
-        if box is not None:
-            _retire(box)
+    found = _find_material(key)
+    if found is not None and _still_shows(found, swatch.image_path):
+        return found
     image = _load_image(swatch.image_path)  # first: a missing file leaves no half-made material
+    if found is not None:  # stale: it and its box-mapped variant, made from it, are found no more
+        for mat in (found, _find_material(key + BOX_SUFFIX)):
+            if mat is not None:
+                _retire(mat)
     params = core_materials.category(swatch.category)
     mat = bpy.data.materials.new(f"FCOL {key}")
     mat[MATERIAL_KEY] = key
