@@ -20,8 +20,8 @@ BOX_MAPPED = "box_mapped"               # swatches box-projected in object space
 KEPT_BY_USER = "kept_by_user"           # guess categories: a category set by hand was kept
 NO_CATEGORY = "no_category"             # guess categories: nothing plausible found
 
-WARNINGS = {KEPT_BY_USER, NO_CATEGORY, FALLBACK, FLAT_COLOR, SKIPPED, NO_COUNTERPART, SAMPLER_CAP, ALL_LOCKED, LOW_CONFIDENCE, CANCELLED,
-            BOX_MAPPED}
+WARNINGS = {KEPT_BY_USER, NO_CATEGORY, FALLBACK, FLAT_COLOR, SKIPPED, NO_COUNTERPART, SAMPLER_CAP, ALL_LOCKED,
+            LOW_CONFIDENCE, CANCELLED, BOX_MAPPED}
 
 
 @dataclass(frozen=True)

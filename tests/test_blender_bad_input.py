@@ -1,7 +1,6 @@
 """Bad input gets a clear message in Blender's report and changes nothing."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
