@@ -56,8 +56,12 @@ def decoder_complaints():
     that are a decoder's complaint (without Blender's log prefix). Everything caught is passed on to stderr."""
     said = []
     sys.stderr.flush()
-    with tempfile.TemporaryFile() as caught:
+    try:
         saved = os.dup(2)
+    except OSError:  # no stderr to listen on (a windowed Blender without a console): nothing to hear
+        yield said
+        return
+    with tempfile.TemporaryFile() as caught:
         os.dup2(caught.fileno(), 2)
         try:
             yield said

@@ -41,7 +41,7 @@ from .output import error, print_json, stdout_to_stderr
 from .process import end_with_parent, peak_rss_mb
 from .recommend import add_theme_strength
 from .results import ResultsFile
-from .writable import save_blend
+from .writable import save_blend, write_whole
 
 COMMAND = "fcol_batch"
 
@@ -142,14 +142,9 @@ def save_outputs(args, stem: str, objects) -> tuple[dict, dict]:
         start = time.perf_counter()
         if bpy.context.scene.camera is None:
             render.frame_objects(objects)
-        image, tmp = args.out / f"{stem}.png", args.out / f".{stem}.tmp{os.getpid()}.png"
-        try:
-            render.render_still(tmp, engine=args.engine, resolution=tuple(args.resolution),
-                                samples=args.render_samples)
-        except (RuntimeError, OSError):
-            tmp.unlink(missing_ok=True)
-            raise
-        os.replace(tmp, image)
+        image = args.out / f"{stem}.png"
+        write_whole(image, lambda partial: render.render_still(
+            partial, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples))
         timings["render"] = round(time.perf_counter() - start, 3)
         outputs["render"] = str(image)
     return outputs, timings

@@ -80,10 +80,12 @@ def render(args, objects, path: Path) -> str:
 
     from ..bridge import render as bridge_render
 
+    from .writable import write_whole
+
     if bpy.context.scene.camera is None:
         bridge_render.frame_objects(objects)
-    bridge_render.render_still(path, engine=args.engine, resolution=tuple(args.resolution),
-                               samples=args.render_samples)
+    write_whole(path, lambda partial: bridge_render.render_still(
+        partial, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples))
     return str(path)
 
 

@@ -58,21 +58,14 @@ def check_folder(folder, named: str) -> None:
                              f"{MIN_FREE_BYTES // 2**20} MiB a scene needs")
 
 
-def save_blend(path) -> Path:
-    """Save a copy of the open scene as `path`, whole or not at all, else ColorizerError naming the path.
-
-    The copy is written under a temporary name beside `path`, read back, and only then renamed over it:
-    Blender reports success for a file its compressed writer could not finish (a disk that filled up, a
-    file size limit), so what tells a whole .blend is that it reads (its DNA block is written last).
-    """
-    import bpy
-
+def write_whole(path, write) -> Path:
+    """`write(partial)` to a temporary file beside `path`, then renamed over it: `path` is the whole new
+    file or what it was. On a failure the partial file (and Blender's own `partial@`) is removed and
+    ColorizerError names `path`."""
     target = Path(path).resolve()
     partial = target.with_name(f".{target.stem}.tmp{os.getpid()}{target.suffix}")
     try:
-        bpy.ops.wm.save_as_mainfile(filepath=str(partial), copy=True)
-        with bpy.data.libraries.load(str(partial)) as _:
-            pass
+        write(partial)
         os.replace(partial, target)
     except (RuntimeError, OSError) as exc:
         for leftover in (partial, Path(f"{partial}@")):
@@ -80,3 +73,18 @@ def save_blend(path) -> Path:
         lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
         raise ColorizerError(f"could not write {path}: {lines[-1] if lines else 'the write failed'}") from None
     return target
+
+
+def save_blend(path) -> Path:
+    """Save a copy of the open scene as `path`, whole or not at all (write_whole), read back before it
+    replaces `path`: Blender reports success for a file its compressed writer could not finish (a disk
+    that filled up, a file size limit), and a .blend whose end is missing does not read (its DNA block is
+    written last)."""
+    import bpy
+
+    def save_and_read_back(partial):
+        bpy.ops.wm.save_as_mainfile(filepath=str(partial), copy=True)
+        with bpy.data.libraries.load(str(partial)) as _:
+            pass
+
+    return write_whole(path, save_and_read_back)
