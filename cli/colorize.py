@@ -16,6 +16,8 @@ objects of category C (the panel's, or the "fcol_category" property), or for
 are the app's (colorize by image, from photo, scene by example); --json
 prints its result (per object and part the reference palette, the chosen
 swatch, its distance and the alternatives) with the scene and output paths.
+--save and --render are checked before any work (their folder must exist and
+take a new file, the file must not be read-only) and written whole or not at all.
 Exit status: 0 done, 2 a request that cannot be served (one "error:" line).
 """
 
