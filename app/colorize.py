@@ -56,6 +56,7 @@ def _finish(action, message, pairs, notices, timings, **data) -> Result:
     start = time.perf_counter()
     reports = write_plans(pairs)
     timings["write"] = time.perf_counter() - start
+    notices = notices + writing.mapping_notices([obj for obj, _ in pairs])
     return Result(action, message, list(reports), notices, timings, reports, data)
 
 
@@ -122,7 +123,7 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
         raise ColorizerError("Nothing to colorize: select furniture with a category (Object panel)"
                              + ("; " + "; ".join(n.text for n in refused) if refused else ""))
     try:
-        pixels = images.read_pixels(path)
+        pixels = images.read_pixels(path, min_side=photo_parts.MIN_SIDE)  # refused by the file's own size
         if box is not None:
             photo_parts.check_box(box, pixels.shape)
         found = photo_parts.segment_object(pixels, box=box, seed=options.seed)

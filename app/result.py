@@ -17,12 +17,13 @@ LOW_CONFIDENCE = "low_confidence"       # a photo match the matcher is unsure of
 TOUCHES_EDGE = "touches_edge"           # a photo's object mask runs along the photo's edge: the fit says little
 SEVERAL_PIECES = "several_pieces"       # a photo's object mask is in separate pieces and no box was given
 CANCELLED = "cancelled"                 # the user stopped a long action; the best so far was kept
+BOX_MAPPED = "box_mapped"               # swatches box-projected in object space: the mesh got no FCOL_UV map
 
 KEPT_BY_USER = "kept_by_user"           # guess categories: a category set by hand was kept
 NO_CATEGORY = "no_category"             # guess categories: nothing plausible found
 
 WARNINGS = {KEPT_BY_USER, NO_CATEGORY, FALLBACK, FLAT_COLOR, SKIPPED, NO_COUNTERPART, SAMPLER_CAP, ALL_LOCKED,
-            LOW_CONFIDENCE, CANCELLED, TOUCHES_EDGE, SEVERAL_PIECES}
+            LOW_CONFIDENCE, CANCELLED, TOUCHES_EDGE, SEVERAL_PIECES, BOX_MAPPED}
 
 
 @dataclass(frozen=True)

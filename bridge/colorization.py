@@ -87,6 +87,9 @@ def check_colorizable(obj, category, image_object) -> None:
         raise ColorizerError(f"{obj.name} is in Edit Mode: go back to Object Mode first")
     if len(obj.data.polygons) == 0:
         raise ColorizerError(f"{obj.name} has no faces to colorize")
+    problem = mesh.vertex_problem(obj.data)
+    if problem:
+        raise ColorizerError(f"{obj.name} has {problem}")
     if not category or category == NO_CATEGORY:
         raise ColorizerError(f"{obj.name} has no furniture category: set one in the Object panel or guess it")
     if category not in roles.BY_NAME:
@@ -344,9 +347,9 @@ def part_material(plan):
 def write_plan(obj, plan: ObjectPlan) -> dict:
     """One material slot per part, polygon -> its component's part, and the record. Returns the report."""
     part_materials = [part_material(p) for p in plan.plans]
-    materials.assign_parts(obj, plan.polygon_part, part_materials)
+    how = materials.assign_parts(obj, plan.polygon_part, part_materials)
     _record(obj, plan)
-    return colorization_report(obj, plan)
+    return {**colorization_report(obj, plan), "uv_mapping": how}
 
 
 def colorize_object(obj, category, image_object, *, library, randomize: bool = False, seed: int = 0,

@@ -36,7 +36,6 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 import traceback
 from pathlib import Path
@@ -48,6 +47,7 @@ from .output import error, print_json, refuse, refused_arguments, results_to_std
 from .process import end_with_parent, peak_rss_mb
 from .recommend import add_theme_strength
 from .results import ResultsFile
+from .writable import save_blend, write_whole
 
 COMMAND = "fcol_batch"
 
@@ -91,13 +91,18 @@ def collect_jobs(args) -> list:
 
 
 def check_out(out: Path) -> None:
+    """The output folder takes new files and has room, and results.jsonl is not read-only; JobError if not."""
+    from ..core.errors import ColorizerError
+    from .writable import check_folder, check_writable
+
     try:
         out.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(dir=out, prefix=".write-test-")
-        os.close(fd)
-        os.remove(name)
+        check_folder(out, f"the output folder {out}")
+        check_writable(ResultsFile(out).path, "the results file")
     except OSError as exc:
         raise JobError(f"the output folder {out} is not writable: {exc.strerror or exc}") from None
+    except ColorizerError as exc:
+        raise JobError(str(exc)) from None
 
 
 # --- one job ---------------------------------------------------------------------------------------
@@ -129,20 +134,6 @@ def summary_of(result) -> dict:
     return out
 
 
-def written_then_moved(target: Path, write) -> Path:
-    """`write(path)` in a fresh hidden folder beside `target`, then moved to `target`: no half file is ever
-    seen under its name, and what Blender prints about the file names the file, not a temporary name."""
-    folder = Path(tempfile.mkdtemp(dir=target.parent, prefix=".partial-"))
-    try:
-        write(folder / target.name)
-        os.replace(folder / target.name, target)
-    finally:
-        for left in folder.iterdir():
-            left.unlink()
-        folder.rmdir()
-    return target
-
-
 def save_outputs(args, stem: str, objects) -> tuple[dict, dict]:
     """The .blend (and the render), each written in a temporary folder and moved."""
     import bpy
@@ -151,15 +142,15 @@ def save_outputs(args, stem: str, objects) -> tuple[dict, dict]:
 
     outputs, timings = {}, {}
     start = time.perf_counter()
-    outputs["blend"] = str(written_then_moved(args.out / f"{stem}.blend", lambda path: bpy.ops.wm.save_as_mainfile(
-        filepath=str(path.resolve()), copy=True)))
+    # Whole or not at all: a write that fails (a full disk) leaves no partial file.
+    outputs["blend"] = str(save_blend(args.out / f"{stem}.blend"))
     timings["save"] = round(time.perf_counter() - start, 3)
     if args.render:
         start = time.perf_counter()
         if bpy.context.scene.camera is None:
             render.frame_objects(objects)
-        outputs["render"] = str(written_then_moved(args.out / f"{stem}.png", lambda path: render.render_still(
-            path, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples, quiet=True)))
+        outputs["render"] = str(write_whole(args.out / f"{stem}.png", lambda partial: render.render_still(
+            partial, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples, quiet=True)))
         timings["render"] = round(time.perf_counter() - start, 3)
     return outputs, timings
 
@@ -276,7 +267,10 @@ def run_worker(args, jobs, label="") -> bool:
             for record in records:
                 record["peak_rss_mb"] = peak_rss_mb()
                 record["worker"] = os.getpid()
-                results.append(record)
+                try:
+                    results.append(record)
+                except OSError as exc:  # a disk that filled up: stop, every job not recorded is redone next run
+                    raise JobError(f"cannot record a result in {results.path}: {exc.strerror or exc}") from None
                 all_ok &= record["status"] == "ok"
                 status = record["status"] + ("" if record["status"] == "ok" else f": {record.get('error')}")
             worked += any(r["status"] == "ok" for r in records)
@@ -378,7 +372,10 @@ def main(argv) -> int:
     begin = time.perf_counter()
     before = ResultsFile(args.out)
     ok_before, rendered_before = before.ok_keys(), before.ok_keys(rendered=True)
-    ok = run_parallel(args, jobs) if args.jobs > 1 else run_worker(args, jobs)
+    try:
+        ok = run_parallel(args, jobs) if args.jobs > 1 else run_worker(args, jobs)
+    except JobError as exc:
+        return refuse(exc, args.json)
     out = summary(args, jobs, ok_before, rendered_before, time.perf_counter() - begin)
     print(summary_line(out), file=sys.stderr, flush=True)
     if args.json:

@@ -21,6 +21,9 @@ With --photo, --box X Y W H says where the object is (pixels of the photo,
 from its top left corner), and --confirm (or --use-anyway) colorizes even
 when the model's outline fits the photo's object under the threshold, as the
 panel's Use Anyway does; the result then says so.
+
+--save and --render are checked before any work (their folder must exist and
+take a new file, the file must not be read-only) and written whole or not at all.
 Exit status: 0 done, 2 a request that cannot be served (one "error:" line).
 """
 
@@ -89,19 +92,20 @@ def render(args, objects, path: Path) -> str:
 
     from ..bridge import render as bridge_render
 
+    from .writable import write_whole
+
     if bpy.context.scene.camera is None:
         bridge_render.frame_objects(objects)
-    bridge_render.render_still(path, engine=args.engine, resolution=tuple(args.resolution),
-                               samples=args.render_samples)
+    write_whole(path, lambda partial: bridge_render.render_still(
+        partial, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples))
     return str(path)
 
 
 def run(args) -> dict:
-    import bpy
-
     from ..app import colorize
-    from . import scene
+    from . import scene, writable
 
+    writable.check_output_options(args)  # before any work: a result that cannot be written is not worth making
     start = time.perf_counter()
     options = cli_args.options_from(args)
     loaded = scene.load(args.model or args.blend or args.room, category=args.category, unit=args.unit, up=args.up)
@@ -118,8 +122,7 @@ def run(args) -> dict:
     else:
         result = colorize.scene_by_example(objects, args.scene_record, options)
     if args.save:
-        args.save.parent.mkdir(parents=True, exist_ok=True)
-        bpy.ops.wm.save_as_mainfile(filepath=str(args.save.resolve()), copy=True)
+        writable.save_blend(args.save)
         extra["saved"] = str(args.save)
     if args.render:
         extra["render"] = render(args, objects, args.render)
