@@ -9,6 +9,8 @@ A database is a folder (`make database`, python -m dev.build.database, writes it
                           "split", "palette", "thumbnail", "licence", "origin",
                           "parts": [{"roles", "material_category", "palette", "area",
                                      "centroid_y", "extent_y"}]}]}
+    image_objects.npz    the same records as arrays, made from image_objects.json by the build
+                         (core/database_arrays.py; manifest "arrays": its file and hashes)
     scene_records.json   {"scene_records": [{"id", "source", "objects": [image object ids]}]}
     models.json          {"models": [{"id", "category", "catalog", "creator", "licence",
                           "split", "n_components", "roles": {role: area share}}]}
@@ -16,8 +18,10 @@ A database is a folder (`make database`, python -m dev.build.database, writes it
     textures/            the texture library (core/textures.py)
     ATTRIBUTION.md
 
-Only JSON is parsed (and NPZ arrays with allow_pickle=False where a later
-format adds them): nothing in a database can execute code. Every record is
+Only JSON is parsed and NPZ arrays read with allow_pickle=False: nothing in
+a database can execute code. The image objects come from the arrays while
+image_objects.json is the file they were made from (its hash says so), else
+from the JSON. Every record is
 checked on load; the first problem raises DatabaseError naming the file and
 the record, so a corrupt, truncated, wrong-version or hostile file is refused
 as a whole instead of half-loaded.
@@ -27,10 +31,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import materials, roles
+import numpy as np
+
+from . import database_arrays, materials, roles
 from .errors import ColorizerError, PaletteError
 from .jsonfile import MAX_FILE_BYTES, read_versioned
 from .palette import Palette
@@ -176,6 +183,120 @@ def _parse_image_object(record, check: _Checker, root: Path) -> ImageObject:
                        check.field(record, "licence", str), origin)
 
 
+def _image_objects_from_arrays(arrays: dict, root: Path, name: str) -> dict:
+    """The image objects of database_arrays.read's columns, checked as _parse_image_object checks a record."""
+    ids = arrays["id"]
+
+    def fail(rows, message):
+        raise DatabaseError(f"{name} [{ids[int(np.flatnonzero(rows)[0])]}]: {message}")
+
+    starts = arrays["part_start"]
+    n, counts = len(ids), np.diff(starts)
+    part_object = np.repeat(np.arange(n), counts)
+
+    def of_parts(part_rows):
+        """The image objects that own the marked parts."""
+        return np.isin(np.arange(n), part_object[part_rows])
+    if np.any(counts == 0):
+        fail(counts == 0, "an image object needs at least one part")
+    for column, known, what in (("source", SOURCES, "source"), ("category", tuple(roles.BY_NAME), "category"),
+                                ("split", ("train", "test", ""), "split")):
+        bad = ~np.isin(arrays[column], known)
+        if np.any(bad):
+            fail(bad, f"unknown {what} {str(arrays[column][bad][0])!r}")
+    material = arrays["part_material"]
+    bad = ~np.isin(material, ("",) + tuple(materials.BY_NAME))
+    if np.any(bad):
+        fail(of_parts(bad), f"unknown material category {str(material[bad][0])!r}")
+    for column in database_arrays.PART_NUMBER_COLUMNS:
+        values = arrays[column]
+        bad = (values < -1e-6) | (values > 1 + 1e-6)
+        if np.any(bad):
+            fail(of_parts(bad), f"'{column.removeprefix('part_')}' = {values[bad][0]} is not within 0..1")
+    rgb8, weights, lab = arrays["palette_rgb8"], arrays["palette_weights"], arrays["palette_lab"]
+    role_lists = {text: tuple(text.split(database_arrays.ROLE_SEPARATOR)) if text else ()
+                  for text in np.unique(arrays["part_roles"]).tolist()}
+    render_parts = arrays["source"][part_object] == "render"
+    pairs = np.unique(np.stack([arrays["category"][part_object][render_parts],
+                                arrays["part_roles"][render_parts]], axis=1), axis=0) if np.any(render_parts) else ()
+    for category, text in pairs:
+        part_roles = role_lists[text]
+        vocabulary = roles.category(category).roles
+        if not part_roles or any(r not in vocabulary for r in part_roles):
+            fail((arrays["category"] == category) & of_parts(arrays["part_roles"] == text),
+                 f"part roles {part_roles} are not roles of {category}")
+    thumbnails = _checked_thumbnails(arrays["thumbnail"], root, lambda rows, m: fail(rows, m))
+    colors = rgb8.astype(np.float64) / 255.0  # exactly parse_hex of the hex codes they were made from
+    palettes = [Palette.with_lab(colors[k], weights[k], lab[k]) for k in range(len(rgb8))]
+    part_roles = [role_lists[t] for t in arrays["part_roles"].tolist()]
+    part_material = [m or None for m in material.tolist()]
+    areas, centroids, extents = (arrays[c].tolist() for c in database_arrays.PART_NUMBER_COLUMNS)
+    parts = [Part(part_roles[j], part_material[j], palettes[n + j], areas[j], centroids[j], extents[j])
+             for j in range(len(part_roles))]
+    out = {}
+    columns = zip(ids.tolist(), arrays["source"].tolist(), arrays["category"].tolist(), arrays["split"].tolist(),
+                  arrays["licence"].tolist(), arrays["origin"].tolist(), starts[:-1].tolist(), starts[1:].tolist())
+    for i, (ident, source, category, split, licence, origin, a, b) in enumerate(columns):
+        if ident in out:
+            raise DatabaseError(f"{name}: image object id {ident!r} appears twice")
+        try:
+            origin = json.loads(origin)
+        except json.JSONDecodeError:
+            origin = None
+        if not isinstance(origin, dict):
+            raise DatabaseError(f"{name} [{ident}]: 'origin' should be dict")
+        out[ident] = ImageObject(ident, source, category, split or None, tuple(parts[a:b]), palettes[i],
+                                 thumbnails[i], licence, origin)
+    return out
+
+
+def _checked_thumbnails(names: np.ndarray, root: Path, fail) -> list:
+    """Each thumbnail's path, None where there is none; `fail(rows, message)` for one outside the database.
+    A folder is listed once instead of resolving every path: a name is safe when it is relative, has no
+    '..' and names a file of its folder."""
+    resolved_root = root.resolve()
+    listed, out = {}, []
+    for name in names.tolist():
+        if not name:
+            out.append(None)
+            continue
+        path = Path(name)
+        if path.is_absolute() or ".." in path.parts or not path.parts:
+            fail(names == name, f"thumbnail {name!r} is not a file inside the database")
+        folder = path.parent
+        if folder not in listed:
+            try:
+                listed[folder] = {e.name for e in os.scandir(resolved_root / folder) if e.is_file()}
+            except OSError:
+                listed[folder] = set()
+        if path.name not in listed[folder]:
+            fail(names == name, f"thumbnail {name!r} is not a file inside the database")
+        out.append(resolved_root / path)
+    return out
+
+
+def _image_objects(root: Path, manifest: dict, records_file: str) -> dict:
+    """The image objects from the arrays when the manifest's hashes say they are image_objects.json's,
+    else parsed from the JSON."""
+    path = root / records_file
+    entry = manifest.get("arrays", {}).get("image_objects") if isinstance(manifest.get("arrays"), dict) else None
+    if isinstance(entry, dict) and all(isinstance(entry.get(k), str) for k in ("file", "sha256", "source_sha256")):
+        npz = Path(entry["file"])
+        if not npz.is_absolute() and ".." not in npz.parts and (root / npz).is_file() and path.is_file():
+            if database_arrays.sha256_of(path.read_bytes()) == entry["source_sha256"]:
+                data = (root / npz).read_bytes()
+                if database_arrays.sha256_of(data) != entry["sha256"]:
+                    raise DatabaseError(f"{npz.name} is damaged (its hash is not the manifest's): "
+                                        "rebuild the database (make database)")
+
+                def fail(message):
+                    raise DatabaseError(f"{npz.name} {message}")
+
+                return _image_objects_from_arrays(database_arrays.read(data, fail), root, npz.name)
+    records, check = _read_json(path, "image_objects")
+    return _unique([_parse_image_object(r, check, root) for r in records], check.path, "image object")
+
+
 def _parse_scene(record, check: _Checker, known: dict) -> SceneRecord:
     check.where = f" [{record.get('id', '?') if isinstance(record, dict) else '?'}]"
     objects = tuple(check.field(record, "objects", list))
@@ -230,8 +351,7 @@ class Database:
         for name in files.values():
             if Path(name).is_absolute() or ".." in Path(name).parts:
                 raise DatabaseError(f"manifest.json names a file outside the database: {name!r}")
-        records, check = _read_json(root / files["image_objects"], "image_objects")
-        image_objects = _unique([_parse_image_object(r, check, root) for r in records], check.path, "image object")
+        image_objects = _image_objects(root, manifest, files["image_objects"])
         records, check = _read_json(root / files["scene_records"], "scene_records")
         scenes = _unique([_parse_scene(r, check, image_objects) for r in records], check.path, "scene record")
         records, check = _read_json(root / files["models"], "models")

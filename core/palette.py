@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -30,6 +31,18 @@ DEFAULT_SPACE = "lab"
 class Palette:
     colors: np.ndarray  # (5, 3) sRGB in [0, 1], largest bin first
     weights: np.ndarray  # (5,) share of the region's pixels
+
+    @cached_property
+    def lab(self) -> np.ndarray:
+        """The colours in CIELAB (5, 3): srgb_to_lab(colors), or the database's stored copy of it."""
+        return srgb_to_lab(self.colors)
+
+    @staticmethod
+    def with_lab(colors: np.ndarray, weights: np.ndarray, lab: np.ndarray) -> "Palette":
+        """A palette whose CIELAB is known already (the database stores it: core/database_arrays.py)."""
+        palette = Palette(colors, weights)
+        palette.__dict__["lab"] = lab  # what cached_property would have stored; the dataclass stays frozen
+        return palette
 
     def to_json(self) -> dict:
         return {

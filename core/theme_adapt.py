@@ -238,10 +238,10 @@ def layout(image_object) -> Layout:
     entry_natural = np.full(PALETTE_SIZE, -1, dtype=np.int64)
     if parts or natural:
         # Each object-palette entry belongs to the part with the nearest palette colour.
-        entries = srgb_to_lab(image_object.palette.colors)
+        entries = image_object.palette.lab  # srgb_to_lab of the colours, stored by the database
         colours, owner = [], []
         for k, p in enumerate(image_object.parts):
-            colours.append(srgb_to_lab(p.palette.colors))
+            colours.append(p.palette.lab)
             owner += [k] * len(p.palette.colors)
         nearest = np.asarray(owner)[np.linalg.norm(entries[:, None] - np.concatenate(colours)[None],
                                                    axis=-1).argmin(axis=1)]

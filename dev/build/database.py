@@ -1,6 +1,7 @@
 """Build the image-model database from the real sources, and the shipped default one.
 
     .venv/bin/python -m dev.build.database [--quick] [--out database] [--cache .cache/fcol-database]
+    .venv/bin/python -m dev.build.database --arrays-only     (image_objects.npz again from the shipped JSON)
 
 Stages (each caches per item, so a rerun only redoes what changed and an
 interrupted build resumes where it stopped):
@@ -8,7 +9,8 @@ interrupted build resumes where it stopped):
 1. dev.build.model_library   labelled Sweet Home 3D models (components, roles)
 2. dev.build.render_objects  image objects from renders of those models
 3. dev.build.photo_objects   image objects and scene records from real photos
-4. assembly (here)           the shipped database: JSON indexes, thumbnails,
+4. assembly (here)           the shipped database: JSON indexes, the image objects
+                             as arrays (core/database_arrays.py), thumbnails,
                              attribution, manifest; reports/database.json
 
 The full build (geometry, renders, label masks) stays in the cache; the
@@ -31,6 +33,7 @@ from dev import paths
 from dev.args import Parser
 from dev.files import replacing, write_json, write_text
 from furniture_colorizer.core import database as db
+from furniture_colorizer.core import database_arrays
 from furniture_colorizer.core.palette import Palette
 from furniture_colorizer.core.textures import TextureLibrary
 
@@ -192,7 +195,16 @@ def assemble(cache: Path, out: Path, textures: Path) -> dict:
         "files": {"image_objects": "image_objects.json", "scene_records": "scene_records.json",
                   "models": "models.json", "textures": "textures/library.json"},
         "counts": counts})
+    write_arrays(out)
     return report(out, index)
+
+
+def write_arrays(out: Path) -> None:
+    """image_objects.npz from the folder's image_objects.json, and its hashes in the manifest."""
+    manifest = load_json(out / "manifest.json")
+    entry = database_arrays.write(out, manifest["files"]["image_objects"])
+    manifest["arrays"] = {"image_objects": entry}
+    write_json(out / "manifest.json", manifest)
 
 
 def report(out: Path, index: dict) -> dict:
@@ -251,11 +263,18 @@ def main(argv=None):
     parser.add_argument("--sh3d", default=str(paths.SH3D))
     parser.add_argument("--report", default=None, help="default: reports/database.json (not in --quick)")
     parser.add_argument("--skip-stages", action="store_true", help="only assemble from the cache")
+    parser.add_argument("--arrays-only", action="store_true",
+                        help="only write image_objects.npz (and its manifest entry) from the folder's JSON")
     args = parser.parse_args(argv)
     suffix = "-quick" if args.quick else ""
     cache = Path(args.cache or paths.CACHE / f"fcol-database{suffix}")
     out = Path(args.out or (cache / "shipped" if args.quick else paths.DATABASE))
     quick = ["--quick"] if args.quick else []
+    if args.arrays_only:
+        write_arrays(out)
+        print(f"wrote {out / database_arrays.FILE} ({(out / database_arrays.FILE).stat().st_size / 1e6:.2f} MB) "
+              f"from {out / 'image_objects.json'}; {len(db.Database.load(out).image_objects)} image objects load")
+        return
     start = time.perf_counter()
     if not args.skip_stages:
         subprocess.run([str(FETCH_SH3D), args.sh3d], check=True)
