@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bridge import colorization, images, label_views, library
-from ..core import part_swatches, photo_parts, silhouette
+from ..bridge import colorization, library
+from ..core import part_swatches
 from ..core.errors import ColorizerError
 from . import result, scope, writing
 from .options import Options
@@ -101,6 +101,11 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
     core/silhouette.MIN_IOU is refused unless `confirm`. `mask_path`: where
     to save the mask and the pixels read, so the user can see what was read.
     """
+    # Only this action reads photos and renders label views (scipy.ndimage and more): imported here, so
+    # that a Recommend or a Colorize by image does not wait for them.
+    from ..bridge import images, label_views
+    from ..core import photo_parts, silhouette
+
     start = time.perf_counter()
     path = Path(photo) if photo else None
     if path is None or not str(path).strip():

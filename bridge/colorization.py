@@ -38,7 +38,7 @@ from ..core import segmentation as core_segmentation
 from ..core.database import DatabaseError
 from ..core.errors import ColorizerError
 from ..core.palette import DEFAULT_SPACE, parse_hex, to_hex
-from . import database, materials, mesh, segment
+from . import database, kept, materials, mesh, segment
 
 NO_CATEGORY = "NONE"
 
@@ -205,7 +205,46 @@ def resolve_parts(obj, category, image_objects, *, classifiers=None) -> list:
     seg, _ = segment.segment_object(obj, category, classifiers=classifiers)
     vertices, triangles, _ = segment.triangles_of(obj)
     stats = _role_stats(vertices, triangles, seg)  # once for all the photos
+    _recall_photo_matches(seg, stats, photos)
     return [o if _has_roles(o) else _photo_match(obj, seg, o, stats)[0] for o in image_objects]
+
+
+def _photo_match_inputs(image_object) -> list:
+    """What match_photo_parts reads of an image object's parts."""
+    return [{"area": p.area, "centroid_y": p.centroid_y, "extent_y": p.extent_y,
+             "material_category": p.material_category} for p in image_object.parts]
+
+
+def _remember_photo_match(seg, image_object, part_roles, confidence: float) -> tuple:
+    role_part = {role: k for k, roles_k in enumerate(part_roles) for role in roles_k}
+    resolved = replace(image_object, parts=tuple(replace(p, roles=tuple(part_roles[k]))
+                                                 for k, p in enumerate(image_object.parts)))
+    result = (resolved, role_part, float(confidence))
+    _photo_match_memo[(id(seg), image_object.id)] = (seg, image_object, result)
+    while len(_photo_match_memo) > PHOTO_MATCH_CAPACITY:
+        _photo_match_memo.popitem(last=False)
+    return result
+
+
+def _recall_photo_matches(seg, stats, photos) -> None:
+    """The photo matches of these photos on this mesh into the memo: from disk when an earlier session
+    matched them (bridge/kept.py), else computed and kept there."""
+    def remembered(o):
+        found = _photo_match_memo.get((id(seg), o.id))
+        return found is not None and found[0] is seg and found[1] is o
+
+    if all(remembered(o) for o in photos):
+        return
+    key = kept.photo_matches_key(stats, photos, _photo_match_inputs)
+    found = kept.store(kept.PHOTO_MATCHES).get(key)
+    matches = kept.photo_matches_of(found, photos) if found is not None else None
+    if matches is not None:
+        for o, (part_roles, confidence) in zip(photos, matches):
+            _remember_photo_match(seg, o, part_roles, confidence)
+        return
+    results = [_photo_match(None, seg, o, stats) for o in photos]
+    kept.store(kept.PHOTO_MATCHES).put(key, kept.photo_matches_arrays(
+        [(tuple(p.roles for p in resolved.parts), confidence) for resolved, _, confidence in results]))
 
 
 PHOTO_MATCH_CAPACITY = 4096
@@ -227,17 +266,8 @@ def _photo_match(obj, seg, image_object, stats=None) -> tuple:
     if stats is None:
         vertices, triangles, _ = segment.triangles_of(obj)
         stats = _role_stats(vertices, triangles, seg)
-    photo_parts = [{"area": p.area, "centroid_y": p.centroid_y, "extent_y": p.extent_y,
-                    "material_category": p.material_category} for p in image_object.parts]
-    match = photo_match.match_photo_parts(photo_parts, stats)
-    role_part = {role: k for k, part_roles in enumerate(match.parts) for role in part_roles}
-    resolved = replace(image_object, parts=tuple(replace(p, roles=tuple(match.parts[k]))
-                                                 for k, p in enumerate(image_object.parts)))
-    result = (resolved, role_part, float(match.confidence))
-    _photo_match_memo[key] = (seg, image_object, result)
-    while len(_photo_match_memo) > PHOTO_MATCH_CAPACITY:
-        _photo_match_memo.popitem(last=False)
-    return result
+    match = photo_match.match_photo_parts(_photo_match_inputs(image_object), stats)
+    return _remember_photo_match(seg, image_object, match.parts, match.confidence)
 
 
 PART_PLANS_CAPACITY = 256
@@ -306,13 +336,20 @@ _role_stats_memo: dict = {}
 
 
 def _role_stats(vertices, triangles, seg) -> list:
-    """photo_match.role_stats, remembered per mesh and labelling: its visibility sampling costs ~70 ms."""
-    key = (core_segmentation.mesh_key(vertices, triangles), seg.component_role.tobytes())
+    """photo_match.role_stats, remembered per mesh and labelling: its visibility sampling costs ~70 ms.
+    Kept on disk too (bridge/kept.py): a later session's first Recommend reads it."""
+    mesh_key = core_segmentation.mesh_key(vertices, triangles)
+    key = (mesh_key, seg.component_role.tobytes())
     if key not in _role_stats_memo:
         if len(_role_stats_memo) >= 64:
             _role_stats_memo.pop(next(iter(_role_stats_memo)))
-        _role_stats_memo[key] = photo_match.role_stats(vertices, triangles, seg.tri_component,
-                                                       seg.component_role, seg.roles)
+        disk_key = kept.role_stats_key(mesh_key, seg)
+        found = kept.store(kept.ROLE_STATS).get(disk_key)
+        stats = kept.role_stats_of(found) if found is not None else None
+        if stats is None:
+            stats = photo_match.role_stats(vertices, triangles, seg.tri_component, seg.component_role, seg.roles)
+            kept.store(kept.ROLE_STATS).put(disk_key, kept.role_stats_arrays(stats))
+        _role_stats_memo[key] = stats
     return _role_stats_memo[key]
 
 

@@ -52,7 +52,7 @@ from ..core import scheme_model as sm
 from ..core import theme_adapt
 from ..core.errors import ColorizerError, PaletteError
 from ..core.palette import PALETTE_SIZE
-from . import colorization
+from . import colorization, kept
 
 CURRENT = "CURRENT"
 # Bounds of one recommendation: the sampler stops on its own when the best
@@ -445,7 +445,7 @@ def adapter_of(db, library=None) -> theme_adapt.Adapter:
     found = _adapters.get(key)
     if found is None or found[0] is not db or found[1] is not library:
         _adapters.clear()
-        found = (db, library, theme_adapt.Adapter(gamut_of=library.gamut))
+        found = (db, library, theme_adapt.Adapter(gamut_of=library.gamut, store=kept.store(kept.LAYOUTS)))
         _adapters[key] = found
     return found[2]
 

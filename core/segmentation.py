@@ -29,6 +29,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 
 from . import components, mesh_features, roles, single_piece
+from .array_store import ArrayStore
 from .errors import ColorizerError
 from .face_labels import FaceLabelError
 from .jointboost import JointBoost
@@ -194,6 +195,7 @@ class FeatureCache:
     def __init__(self, folder: str | Path | None = None, capacity: int = 32):
         self.folder = Path(folder) if folder else None
         self.capacity = capacity
+        self._store = ArrayStore(self.folder)
         self._memory: OrderedDict[str, MeshFeatures] = OrderedDict()
 
     def get(self, vertices, triangles, tri_component=None, seed: int = 0, *, checked: bool = False) -> MeshFeatures:
@@ -204,37 +206,19 @@ class FeatureCache:
         features = self._memory.get(key) or self._read(key)
         if features is None:
             features = extract_features(vertices, triangles, tri_component, seed)
-            self._write(features)
+            self._store.put(features.key, features.to_arrays())
         self._memory[key] = features
         self._memory.move_to_end(key)
         while len(self._memory) > self.capacity:
             self._memory.popitem(last=False)
         return features
 
-    def _path(self, key: str) -> Path | None:
-        return self.folder / f"{key}.npz" if self.folder else None
-
     def _read(self, key: str) -> MeshFeatures | None:
-        path = self._path(key)
-        if path is None or not path.is_file():
-            return None
+        arrays = self._store.get(key)
         try:
-            with np.load(path, allow_pickle=False) as arrays:
-                return MeshFeatures.from_arrays(key, {k: arrays[k] for k in arrays.files})
-        except (OSError, ValueError, KeyError):
-            return None  # a damaged cache entry is recomputed, never trusted
-
-    def _write(self, features: MeshFeatures) -> None:
-        path = self._path(features.key)
-        if path is None:
-            return
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            partial = path.with_suffix(".partial.npz")
-            np.savez(partial, **features.to_arrays())
-            partial.replace(path)
-        except OSError:
-            pass  # the cache is an optimisation: a read-only folder only costs time
+            return None if arrays is None else MeshFeatures.from_arrays(key, arrays)
+        except KeyError:
+            return None  # an entry of another format is recomputed, never trusted
 
 
 # ---------------------------------------------------------------- classifiers

@@ -525,8 +525,9 @@ class Adapter:
     adapt_palette one by one).
     """
 
-    def __init__(self, gamut_of=None):
+    def __init__(self, gamut_of=None, store=None):
         self.gamut_of = gamut_of  # category -> core.recolour.Gamut: natural parts move too (natural_shifts)
+        self.store = store        # a core.array_store.ArrayStore: a batch's layouts kept across sessions
         self._layouts: dict = {}
         self._batches: dict = {}
         self._room: dict = {}
@@ -539,10 +540,30 @@ class Adapter:
             self._layouts[key] = found
         return found[1]
 
+    def _recall_layouts(self, image_objects) -> None:
+        """The layouts of a batch from the store when an earlier session kept them, else computed and kept."""
+        def known(o):
+            found = self._layouts.get(_key(o))
+            return found is not None and found[0] is o
+
+        if self.store is None or all(known(o) for o in image_objects):
+            return
+        from . import layout_arrays
+
+        key = layout_arrays.content_key(image_objects)
+        found = self.store.get(key)
+        layouts = layout_arrays.from_arrays(found, len(image_objects)) if found is not None else None
+        if layouts is None:
+            layouts = [self.layout(o) for o in image_objects]
+            self.store.put(key, layout_arrays.to_arrays(layouts))
+        for o, lay in zip(image_objects, layouts):
+            self._layouts[_key(o)] = (o, lay)
+
     def _batch(self, image_objects) -> tuple:
         key = tuple(_key(o) for o in image_objects)
         found = self._batches.get(key)
         if found is None or any(a is not b for a, b in zip(found[0], image_objects)):
+            self._recall_layouts(image_objects)
             colors = np.stack([np.asarray(o.palette.colors, dtype=np.float64) for o in image_objects])
             groups = {}
             for n, obj in enumerate(image_objects):

@@ -1,6 +1,7 @@
 """Benchmarks that print numbers and write reports/bench.json (not timed tests).
 
     .venv/bin/python -m dev.bench [--out reports/bench.json] [--repeats 30] [--only palette,segment]
+    .venv/bin/python -m dev.bench --cold [--runs 5]     (cold.*: dev/bench_cold.py)
 
 palette_512_ms: median time of one palette of a 512x512 region of a real room
 photo (COCO), the shipped extraction (K-means K=50 over a seeded pixel sample).
@@ -368,11 +369,17 @@ def main(argv=None):
     parser.add_argument("--out", default=str(paths.REPORTS / "bench.json"))
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ", ".join(BENCHES))
+    parser.add_argument("--cold", action="store_true", help="only the cold start, in fresh processes")
+    parser.add_argument("--runs", type=int, default=5, help="fresh processes per --cold measurement (at least 5)")
     args = parser.parse_args(argv)
     out = Path(args.out)
     report = json.loads(out.read_text()) if out.is_file() else {}
     results = {}
-    for name in args.only.split(","):
+    if args.cold:
+        from dev.bench_cold import bench_cold
+
+        results.update(bench_cold(args.runs))
+    for name in [] if args.cold else args.only.split(","):
         results.update(BENCHES[name](args.repeats))
     report.update(results)
     files.write_json(out, report, indent=2, sort_keys=True)

@@ -9,10 +9,7 @@ import bpy
 import numpy as np
 from bpy.props import BoolProperty, IntProperty, StringProperty
 
-from ..app import colorize as app_colorize
-from ..app import categories
 from ..app import result as app_result
-from ..bridge import mesh
 from . import report
 
 
@@ -43,7 +40,7 @@ class FCOL_OT_colorize_by_image(bpy.types.Operator):
         settings = context.scene.fcol
         # The id typed or picked; else the gallery tile shown (its first one until something is picked).
         ident = self.image_object or settings.image_object_id or _shown(settings, "image_gallery")
-        return report.run(self, lambda: app_colorize.by_image(context.selected_objects, ident,
+        return report.run(self, lambda: report.app("colorize").by_image(context.selected_objects, ident,
                                                               report.options(context)))[0]
 
 
@@ -67,7 +64,7 @@ class FCOL_OT_scene_by_example(bpy.types.Operator):
     def execute(self, context):
         settings = context.scene.fcol
         ident = self.record or settings.scene_record_id or _shown(settings, "scene_record")
-        status, result = report.run(self, lambda: app_colorize.scene_by_example(
+        status, result = report.run(self, lambda: report.app("colorize").scene_by_example(
             list(context.scene.objects), ident, report.options(context)))
         if result is not None:
             settings.scene_summary = _scene_summary(result)
@@ -102,8 +99,8 @@ class FCOL_OT_pick_part_swatch(bpy.types.Operator):
         return obj is not None and obj.type == "MESH" and context.mode == "OBJECT"
 
     def execute(self, context):
-        return report.run(self, lambda: app_colorize.pick_swatch(context.active_object, self.part, self.choice,
-                                                                 report.options(context), step=self.step))[0]
+        return report.run(self, lambda: report.app("colorize").pick_swatch(
+            context.active_object, self.part, self.choice, report.options(context), step=self.step))[0]
 
 
 class FCOL_OT_assign_part(bpy.types.Operator):
@@ -128,8 +125,10 @@ class FCOL_OT_assign_part(bpy.types.Operator):
         try:
             selected = np.zeros(len(obj.data.polygons), dtype=bool)
             obj.data.polygons.foreach_get("select", selected)
-            status, result = report.run(self, lambda: app_colorize.assign_part(obj, self.part, selected))
+            status, result = report.run(self, lambda: report.app("colorize").assign_part(obj, self.part, selected))
             if result is not None:
+                from ..bridge import mesh
+
                 moved = np.isin(mesh.polygon_components(obj), result.data["components"])
                 _select_polygons(obj.data, moved)
         finally:
@@ -172,7 +171,7 @@ class FCOL_OT_guess_object_categories(bpy.types.Operator):
 
     def execute(self, context):
         scale = context.scene.unit_settings.scale_length or 1.0
-        return report.run(self, lambda: categories.guess(context.selected_objects, unit_scale=scale,
+        return report.run(self, lambda: report.app("categories").guess(context.selected_objects, unit_scale=scale,
                                                          overwrite=self.overwrite))[0]
 
 

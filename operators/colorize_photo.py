@@ -6,7 +6,6 @@ import bpy
 from bpy.props import BoolProperty, IntVectorProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
-from ..app import colorize as app_colorize
 from . import report
 
 
@@ -32,7 +31,7 @@ class FCOL_OT_colorize_from_photo(bpy.types.Operator, ImportHelper):
     def execute(self, context):
         box = tuple(self.box) if any(self.box) else None
         mask = Path(self.filepath).with_suffix(".fcol-mask.png") if self.save_mask and self.filepath else None
-        return report.run(self, lambda: app_colorize.from_photo(
+        return report.run(self, lambda: report.app("colorize").from_photo(
             context.selected_objects, self.filepath, report.options(context), box=box, confirm=self.confirm,
             mask_path=mask))[0]
 

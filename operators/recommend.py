@@ -16,8 +16,7 @@ import threading
 import bpy
 from bpy.props import FloatProperty, IntProperty, StringProperty
 
-from ..app import recommend as app_recommend
-from ..bridge import recommend
+from ..app import Options
 from ..core.errors import ColorizerError
 from . import report
 
@@ -31,7 +30,7 @@ keeps the best sample so far"""
     bl_label = "Recommend Scheme"
     bl_options = {"REGISTER", "UNDO"}
 
-    max_sweeps: IntProperty(name="Max sweeps", default=recommend.MAX_SWEEPS, min=1,
+    max_sweeps: IntProperty(name="Max sweeps", default=Options.scheme_max_sweeps, min=1,
                             description="Stop sampling after this many sweeps if the energy is not stable yet",
                             options={"SKIP_SAVE"})
     max_seconds: FloatProperty(name="Max seconds", default=-1.0,
@@ -47,7 +46,7 @@ keeps the best sample so far"""
         overrides = {"scheme_max_sweeps": self.max_sweeps}
         if self.max_seconds > 0:
             overrides["scheme_max_seconds"] = self.max_seconds
-        return app_recommend.start(context.selected_objects, settings.theme(),
+        return report.app("recommend").start(context.selected_objects, settings.theme(),
                                    report.options(context, **overrides), scene=context.scene)
 
     def execute(self, context):
@@ -58,7 +57,7 @@ keeps the best sample so far"""
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         job.sample()
-        return report.run(self, lambda: app_recommend.finish(job))[0]
+        return report.run(self, lambda: report.app("recommend").finish(job))[0]
 
     def invoke(self, context, event):
         if context.window is None:
@@ -87,7 +86,7 @@ keeps the best sample so far"""
         if self._thread.is_alive():
             return {"RUNNING_MODAL"}
         self._end(context)
-        return report.run(self, lambda: app_recommend.finish(self._job))[0]
+        return report.run(self, lambda: report.app("recommend").finish(self._job))[0]
 
     def cancel(self, context):
         self._job.stop()
@@ -115,8 +114,8 @@ class FCOL_OT_apply_scheme_sample(bpy.types.Operator):
         return context.scene is not None and context.mode == "OBJECT"
 
     def execute(self, context):
-        return report.run(self, lambda: app_recommend.apply_sample(context.scene, self.index,
-                                                                   report.options(context)))[0]
+        return report.run(self, lambda: report.app("recommend").apply_sample(context.scene, self.index,
+                                                                            report.options(context)))[0]
 
 
 class FCOL_OT_theme_from_preset(bpy.types.Operator):
@@ -135,6 +134,8 @@ class FCOL_OT_theme_from_preset(bpy.types.Operator):
         try:
             if not ident:
                 raise ColorizerError("No preset theme chosen: pick one in the Recommend Scheme panel")
+            from ..bridge import recommend
+
             theme = recommend.preset_theme(ident)
         except ColorizerError as exc:
             self.report({"ERROR"}, str(exc))

@@ -2,7 +2,6 @@
 
 import bpy
 
-from ..app import retexture as app_retexture
 from ..core.errors import ColorizerError
 from . import report
 
@@ -19,8 +18,8 @@ class FCOL_OT_retexture_by_theme(bpy.types.Operator):
         return context.scene is not None
 
     def execute(self, context):
-        return report.run(self, lambda: app_retexture.retexture(context.selected_objects, context.scene.fcol.theme(),
-                                                                report.options(context)))[0]
+        return report.run(self, lambda: report.app("retexture").retexture(
+            context.selected_objects, context.scene.fcol.theme(), report.options(context)))[0]
 
 
 class FCOL_OT_guess_categories(bpy.types.Operator):
@@ -31,7 +30,7 @@ class FCOL_OT_guess_categories(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
-        return report.run(self, lambda: app_retexture.guess_materials(context.selected_objects))[0]
+        return report.run(self, lambda: report.app("retexture").guess_materials(context.selected_objects))[0]
 
 
 class FCOL_OT_restore_originals(bpy.types.Operator):
@@ -43,7 +42,7 @@ class FCOL_OT_restore_originals(bpy.types.Operator):
 
     def execute(self, context):
         try:
-            result = app_retexture.restore(context.selected_objects)
+            result = report.app("retexture").restore(context.selected_objects)
         except ColorizerError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
