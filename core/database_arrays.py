@@ -82,10 +82,11 @@ def arrays_of(records: list[dict]) -> dict:
     for k in PART_NUMBER_COLUMNS:
         out[k] = np.array([p[k.removeprefix("part_")] for p in parts], dtype=np.float64)
     out["part_start"] = np.cumsum([0] + [len(r["parts"]) for r in records]).astype(np.int64)
-    out["palette_rgb8"] = np.array([np.round(p.colors * 255) for p in palettes], dtype=np.uint8).reshape(-1, PALETTE_SIZE, 3)
+    rows = (-1, PALETTE_SIZE, 3)
+    out["palette_rgb8"] = np.array([np.round(p.colors * 255) for p in palettes], dtype=np.uint8).reshape(rows)
     out["palette_weights"] = np.array([p.weights for p in palettes], dtype=np.float64).reshape(-1, PALETTE_SIZE)
     # One palette at a time: the (5, 3) call the extension makes, so the stored values are its own bits.
-    out["palette_lab"] = np.array([srgb_to_lab(p.colors) for p in palettes], dtype=np.float64).reshape(-1, PALETTE_SIZE, 3)
+    out["palette_lab"] = np.array([srgb_to_lab(p.colors) for p in palettes], dtype=np.float64).reshape(rows)
     return out
 
 
