@@ -13,13 +13,16 @@ The candidate views (core.silhouette.CANDIDATE_VIEWS) are azimuths round the
 front, elevations from eye level to well above, and two fields of view (a
 wide product shot close up, a long lens far away). The renders are kept per
 mesh and labelling (a hash of the arrays), in memory, so a second photo of the
-same model costs only the search.
+same model costs only the search, and on disk beside the feature cache
+(bridge/kept.py, keyed also by this module's code and Blender's version), so
+a later session does not render them again.
 """
 
 from __future__ import annotations
 
 import hashlib
 import math
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -29,6 +32,8 @@ import bpy
 import numpy as np
 
 from ..core import silhouette
+from ..core.array_store import code_digest
+from . import kept
 
 SIZE = 96  # pixels of the square label renders: enough for a silhouette's IoU, cheap to render
 FILL = 0.92  # share of the frame the projected bounding box may fill
@@ -58,8 +63,15 @@ def label_views(vertices, triangles, tri_role, n_roles: int, views=silhouette.CA
         last_seconds.update(render=0.0, cached=True)
         return _memo[key]
     start = time.perf_counter()
-    out = render_label_views(vertices, triangles, tri_role, n_roles, views, size)
-    last_seconds.update(render=time.perf_counter() - start, cached=False)
+    # Kept on disk too, beside the feature cache (bridge/kept.py): what this Blender rendered of this mesh.
+    disk_key = f"{key}-{n_roles}-{code_digest(sys.modules[__name__])}-{bpy.app.version_string.replace(' ', '_')}"
+    found = kept.store(kept.LABEL_VIEWS).get(disk_key)
+    out = found.get("views") if found is not None else None
+    read = out is not None and out.dtype == np.int8 and out.shape == (len(views), size, size)
+    if not read:
+        out = render_label_views(vertices, triangles, tri_role, n_roles, views, size)
+        kept.store(kept.LABEL_VIEWS).put(disk_key, {"views": out})
+    last_seconds.update(render=time.perf_counter() - start, cached=read)
     if len(_memo) >= MEMO_LIMIT:
         _memo.pop(next(iter(_memo)))
     _memo[key] = out

@@ -47,11 +47,15 @@ def photo_from_labels(labels, scale=3, pad=(30, 40)):
     return np.clip(image, 0, 1), big
 
 
-def test_label_views_render_every_candidate_and_are_cached(empty_scene):
+def test_label_views_render_every_candidate_and_are_cached(empty_scene, tmp_path, monkeypatch):
     import bpy
 
     from furniture_colorizer.bridge import label_views as lv
+    from furniture_colorizer.bridge import segment
     from furniture_colorizer.core import silhouette as sil
+
+    monkeypatch.setattr(segment, "feature_folder", lambda: tmp_path / "features")  # nothing kept from before
+    monkeypatch.setattr(lv, "_memo", {})
 
     arrays = library_model("chair")
     tri_role = arrays["component_role"][arrays["tri_component"]]
@@ -77,6 +81,12 @@ def test_label_views_render_every_candidate_and_are_cached(empty_scene):
     again = lv.label_views(arrays["vertices"], arrays["triangles"], tri_role, n)
     assert again is views and time.perf_counter() - start < 0.05 < cold
     assert lv.last_seconds["cached"]
+    # A later session reads them from disk, bit for bit, instead of rendering them again.
+    monkeypatch.setattr(lv, "_memo", {})
+    read = lv.label_views(arrays["vertices"], arrays["triangles"], tri_role, n)
+    assert read is not views and read.dtype == views.dtype and read.tobytes() == views.tobytes()
+    assert lv.last_seconds["cached"]
+    assert len(list((tmp_path / "label_views").glob("*.npz"))) == 1
 
 
 def test_view_search_finds_a_known_view(empty_scene):
