@@ -260,18 +260,17 @@ def _checked_thumbnails(names: np.ndarray, root: Path, fail) -> list:
         if not name:
             out.append(None)
             continue
-        path = Path(name)
-        if path.is_absolute() or ".." in path.parts or not path.parts:
+        folder, _, file = name.rpartition("/")
+        if name.startswith("/") or "\\" in name or ".." in name.split("/") or not file:
             fail(names == name, f"thumbnail {name!r} is not a file inside the database")
-        folder = path.parent
         if folder not in listed:
             try:
                 listed[folder] = {e.name for e in os.scandir(resolved_root / folder) if e.is_file()}
             except OSError:
                 listed[folder] = set()
-        if path.name not in listed[folder]:
+        if file not in listed[folder]:
             fail(names == name, f"thumbnail {name!r} is not a file inside the database")
-        out.append(resolved_root / path)
+        out.append(resolved_root / name)
     return out
 
 

@@ -52,7 +52,7 @@ class Palette:
 
     @staticmethod
     def from_json(data: dict) -> "Palette":
-        colors = np.array([parse_hex(h) for h in data["colors"]], dtype=np.float64)
+        colors = parse_hex_codes(data["colors"])
         weights = np.asarray(data["weights"], dtype=np.float64)
         if colors.shape != (PALETTE_SIZE, 3) or weights.shape != (PALETTE_SIZE,):
             raise PaletteError("a stored palette must have five colours and five weights")
@@ -187,6 +187,18 @@ def parse_hex(code: str) -> np.ndarray:
     if len(digits) == 3:
         digits = "".join(ch * 2 for ch in digits)
     return np.array([int(digits[i : i + 2], 16) for i in (0, 2, 4)], dtype=np.float64) / 255.0
+
+
+_SIX_DIGITS = re.compile(r"#[0-9a-fA-F]{6}")
+
+
+def parse_hex_codes(codes) -> np.ndarray:
+    """(N, 3) sRGB of hex codes, exactly what parse_hex gives each: the usual '#A1B2C3' form all at once
+    (a database or library loads thousands), any other form one by one."""
+    if isinstance(codes, (list, tuple)) and all(isinstance(c, str) and _SIX_DIGITS.fullmatch(c) for c in codes):
+        digits = bytes.fromhex("".join(c[1:] for c in codes))
+        return np.frombuffer(digits, dtype=np.uint8).reshape(-1, 3).astype(np.float64) / 255.0
+    return np.array([parse_hex(h) for h in codes], dtype=np.float64).reshape(-1, 3)
 
 
 def to_hex(color) -> str:
