@@ -195,18 +195,33 @@ def resolve_parts(obj, category, image_objects, *, classifiers=None) -> list:
     photos = [o for o in image_objects if not _has_roles(o)]
     if not photos:
         return image_objects
-    for o in photos:
-        check_colorizable(obj, category, o)
+    check_colorizable(obj, category, photos[0])  # the object's checks; each photo's own are below, once
     if classifiers is None:
         try:
             classifiers = segment.get_classifiers()
         except core_segmentation.SegmentationError:
             classifiers = core_segmentation.ClassifierSet({}, {}, {})  # as plan_object falls back
     seg, _ = segment.segment_object(obj, category, classifiers=classifiers)
+    # A recommendation resolves a node's states several times (the MRF, the ranking, the write): the same
+    # segmentation and the same image objects give the same list, kept with them so their ids are theirs.
+    key = (id(seg), category, tuple(id(o) for o in image_objects))
+    found = _resolved_memo.get(key)
+    if found is not None and found[0] is seg and all(a is b for a, b in zip(found[1], image_objects)):
+        return list(found[2])
+    for o in photos[1:]:
+        check_colorizable(obj, category, o)
     vertices, triangles, _ = segment.triangles_of(obj)
     stats = _role_stats(vertices, triangles, seg)  # once for all the photos
     _recall_photo_matches(seg, stats, photos)
-    return [o if _has_roles(o) else _photo_match(obj, seg, o, stats)[0] for o in image_objects]
+    resolved = [o if _has_roles(o) else _photo_match(obj, seg, o, stats)[0] for o in image_objects]
+    _resolved_memo[key] = (seg, tuple(image_objects), tuple(resolved))
+    while len(_resolved_memo) > RESOLVED_CAPACITY:
+        _resolved_memo.popitem(last=False)
+    return resolved
+
+
+RESOLVED_CAPACITY = 64
+_resolved_memo: OrderedDict = OrderedDict()
 
 
 def _photo_match_inputs(image_object) -> list:
