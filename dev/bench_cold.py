@@ -18,7 +18,8 @@ run in turn so that a busy moment of the shared machine falls on all alike:
 
 Each process gets the CPU time it used beside its wall time (*_cpu_s): on a
 machine whose two cores other work shares, wall times of one kind spread by
-2-3x, CPU times hardly move. The disk caches (segment features, role
+2-3x, CPU times hardly move; the load average before and after the runs is
+recorded with them. The disk caches (segment features, role
 statistics, layouts, swatch statistics) are those of an earlier session: one
 untimed run fills them in a temporary folder this bench owns, as the
 extension's user folder holds them for a user. Compiled bytecode is written
@@ -130,6 +131,7 @@ def bench_cold(runs: int = 5) -> dict:
         "session": [python, "-m", "dev.bench_cold", "session"],
     }
     samples: dict = {}
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="fcol-bench-cold-") as folder:
         env = child_environment(Path(folder))
         for command in kinds.values():  # an earlier session: disk caches and bytecode written
@@ -153,6 +155,8 @@ def bench_cold(runs: int = 5) -> dict:
         "first_click_s": medians["first_click_s"],
         "second_recommend_s": medians["second_recommend_s"],
         "runs": runs,
+        # the machine's 1-minute load average before and after: on 2 cores, above 2 the wall times stretch
+        "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
     }
     cold["first_recommend_over_blender_start_s"] = round(cold["first_recommend_s"] - cold["blender_start_s"], 4)
     cold["first_recommend_over_blender_start_cpu_s"] = round(

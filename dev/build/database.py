@@ -274,6 +274,12 @@ def main(argv=None):
         write_arrays(out)
         print(f"wrote {out / database_arrays.FILE} ({(out / database_arrays.FILE).stat().st_size / 1e6:.2f} MB) "
               f"from {out / 'image_objects.json'}; {len(db.Database.load(out).image_objects)} image objects load")
+        report_path = Path(args.report) if args.report else (None if args.quick else paths.REPORTS / "database.json")
+        if report_path and report_path.is_file():  # the shipped size, with the arrays
+            rep = load_json(report_path)
+            rep["size_mb"] = round(folder_mb(out), 2)
+            write_json(report_path, rep)
+            print(f"shipped database: {rep['size_mb']} MB (budget {SIZE_BUDGET_MB} MB); updated {report_path}")
         return
     start = time.perf_counter()
     if not args.skip_stages:
