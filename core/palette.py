@@ -189,15 +189,17 @@ def parse_hex(code: str) -> np.ndarray:
     return np.array([int(digits[i : i + 2], 16) for i in (0, 2, 4)], dtype=np.float64) / 255.0
 
 
-_SIX_DIGITS = re.compile(r"#[0-9a-fA-F]{6}")
-
-
 def parse_hex_codes(codes) -> np.ndarray:
     """(N, 3) sRGB of hex codes, exactly what parse_hex gives each: the usual '#A1B2C3' form all at once
     (a database or library loads thousands), any other form one by one."""
-    if isinstance(codes, (list, tuple)) and all(isinstance(c, str) and _SIX_DIGITS.fullmatch(c) for c in codes):
-        digits = bytes.fromhex("".join(c[1:] for c in codes))
-        return np.frombuffer(digits, dtype=np.uint8).reshape(-1, 3).astype(np.float64) / 255.0
+    if isinstance(codes, (list, tuple)) and all(type(c) is str and len(c) == 7 and c[0] == "#" for c in codes):
+        try:
+            digits = bytes.fromhex("".join(c[1:] for c in codes))
+        except ValueError:
+            digits = b""
+        # fromhex skips spaces: 3 bytes a code means every one of the 6N characters was a hex digit
+        if len(digits) == 3 * len(codes):
+            return np.frombuffer(digits, dtype=np.uint8).reshape(-1, 3).astype(np.float64) / 255.0
     return np.array([parse_hex(h) for h in codes], dtype=np.float64).reshape(-1, 3)
 
 
