@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +43,7 @@ class ArrayStore:
         try:
             with np.load(path, allow_pickle=False) as arrays:
                 return {k: arrays[k] for k in arrays.files}
-        except (OSError, ValueError, KeyError, EOFError):
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
             return None  # a damaged entry is recomputed, never trusted
 
     def put(self, key: str, arrays: dict) -> None:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -101,7 +102,7 @@ def read(data: bytes, fail) -> dict:
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
-    except (OSError, ValueError, EOFError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         fail(f"is corrupt or truncated: {exc}")
     for key in CODED:
         values, codes = arrays.pop(f"{key}_values", None), arrays.pop(f"{key}_codes", None)

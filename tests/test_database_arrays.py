@@ -135,6 +135,16 @@ def test_hostile_arrays_with_a_matching_hash_are_refused(copy, change, message):
         Database.load(copy)
 
 
+def test_truncated_arrays_with_a_matching_hash_are_refused(copy):
+    data = (copy / database_arrays.FILE).read_bytes()[:100_000]
+    (copy / database_arrays.FILE).write_bytes(data)
+    manifest = json.loads((copy / "manifest.json").read_text())
+    manifest["arrays"]["image_objects"] = database_arrays.file_entry((copy / "image_objects.json").read_bytes(), data)
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(DatabaseError, match="corrupt or truncated"):
+        Database.load(copy)
+
+
 def test_a_pickle_inside_the_arrays_is_refused_not_run(copy, tmp_path):
     marker = tmp_path / "executed"
 
