@@ -21,8 +21,7 @@ A database is a folder (`make database`, python -m dev.build.database, writes it
 Only JSON is parsed and NPZ arrays read with allow_pickle=False: nothing in
 a database can execute code. The image objects come from the arrays while
 image_objects.json is the file they were made from (its hash says so), else
-from the JSON. Every record is
-checked on load; the first problem raises DatabaseError naming the file and
+from the JSON. Every record is checked on load; the first problem raises DatabaseError naming the file and
 the record, so a corrupt, truncated, wrong-version or hostile file is refused
 as a whole instead of half-loaded.
 """
@@ -197,6 +196,7 @@ def _image_objects_from_arrays(arrays: dict, root: Path, name: str) -> dict:
     def of_parts(part_rows):
         """The image objects that own the marked parts."""
         return np.isin(np.arange(n), part_object[part_rows])
+
     if np.any(counts == 0):
         fail(counts == 0, "an image object needs at least one part")
     for column, known, what in (("source", SOURCES, "source"), ("category", tuple(roles.BY_NAME), "category"),
@@ -265,7 +265,8 @@ def _checked_thumbnails(names: np.ndarray, root: Path, fail) -> list:
             fail(names == name, f"thumbnail {name!r} is not a file inside the database")
         if folder not in listed:
             try:
-                listed[folder] = {e.name for e in os.scandir(resolved_root / folder) if e.is_file()}
+                listed[folder] = {e.name for e in os.scandir(resolved_root / folder)
+                                  if e.is_file(follow_symlinks=False)}  # no link out of the database
             except OSError:
                 listed[folder] = set()
         if file not in listed[folder]:
@@ -274,26 +275,37 @@ def _checked_thumbnails(names: np.ndarray, root: Path, fail) -> list:
     return out
 
 
+def _arrays_of(root: Path, manifest: dict, records: Path) -> Path | None:
+    """The manifest's image_objects.npz when it was made from `records` as they are now (its source hash),
+    else None: the JSON was edited after the build, or the database has no arrays."""
+    entry = manifest.get("arrays")
+    entry = entry.get("image_objects") if isinstance(entry, dict) else None
+    if not isinstance(entry, dict) or not all(isinstance(entry.get(k), str)
+                                              for k in ("file", "sha256", "source_sha256")):
+        return None
+    npz = Path(entry["file"])
+    if npz.is_absolute() or ".." in npz.parts or not (root / npz).is_file() or not records.is_file():
+        return None
+    return root / npz if database_arrays.sha256_of(records.read_bytes()) == entry["source_sha256"] else None
+
+
 def _image_objects(root: Path, manifest: dict, records_file: str) -> dict:
     """The image objects from the arrays when the manifest's hashes say they are image_objects.json's,
     else parsed from the JSON."""
     path = root / records_file
-    entry = manifest.get("arrays", {}).get("image_objects") if isinstance(manifest.get("arrays"), dict) else None
-    if isinstance(entry, dict) and all(isinstance(entry.get(k), str) for k in ("file", "sha256", "source_sha256")):
-        npz = Path(entry["file"])
-        if not npz.is_absolute() and ".." not in npz.parts and (root / npz).is_file() and path.is_file():
-            if database_arrays.sha256_of(path.read_bytes()) == entry["source_sha256"]:
-                data = (root / npz).read_bytes()
-                if database_arrays.sha256_of(data) != entry["sha256"]:
-                    raise DatabaseError(f"{npz.name} is damaged (its hash is not the manifest's): "
-                                        "rebuild the database (make database)")
+    npz = _arrays_of(root, manifest, path)
+    if npz is None:
+        records, check = _read_json(path, "image_objects")
+        return _unique([_parse_image_object(r, check, root) for r in records], check.path, "image object")
+    data = npz.read_bytes()
+    if database_arrays.sha256_of(data) != manifest["arrays"]["image_objects"]["sha256"]:
+        raise DatabaseError(f"{npz.name} is damaged (its hash is not the manifest's): "
+                            "rebuild the database (make database)")
 
-                def fail(message):
-                    raise DatabaseError(f"{npz.name} {message}")
+    def fail(message):
+        raise DatabaseError(f"{npz.name} {message}")
 
-                return _image_objects_from_arrays(database_arrays.read(data, fail), root, npz.name)
-    records, check = _read_json(path, "image_objects")
-    return _unique([_parse_image_object(r, check, root) for r in records], check.path, "image object")
+    return _image_objects_from_arrays(database_arrays.read(data, fail), root, npz.name)
 
 
 def _parse_scene(record, check: _Checker, known: dict) -> SceneRecord:

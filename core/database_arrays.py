@@ -13,6 +13,8 @@ arrays are checked as the JSON records are (known categories, sources,
 splits, roles and materials, fractions within 0..1, thumbnails inside the
 database), column by column, so a hostile file is refused as a whole.
 np.load runs with allow_pickle=False: nothing in the file can execute code.
+The file is read whole, not memory-mapped: its hash is checked on every
+byte anyway, and 2.6 MB read in a few milliseconds.
 
 Palettes: `palette_rgb8` (K, 5, 3) uint8, `palette_weights` (K, 5) and
 `palette_lab` (K, 5, 3) float64, the image objects' own palettes first
