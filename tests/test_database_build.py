@@ -1,5 +1,6 @@
 """The quick database build runs end to end on real models and photos and loads."""
 
+import json
 import shutil
 import subprocess
 import sys
@@ -32,6 +33,10 @@ def test_quick_build(tmp_path, sh3d):
     sources = {o.source for o in database.image_objects.values()}
     assert sources == {"render", "photo"}
     assert "shipped database:" in result.stdout
+    # The image objects come as arrays too, made by the same build from its image_objects.json.
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert (out / manifest["arrays"]["image_objects"]["file"]).is_file()
+    assert "lab" in next(iter(database.image_objects.values())).palette.__dict__  # loaded from the arrays
     # A rerun finds everything cached and gives the same database.
     again = subprocess.run(command, capture_output=True, text=True, timeout=1800, cwd=ROOT)
     assert again.returncode == 0, again.stderr[-3000:]
