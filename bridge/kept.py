@@ -4,8 +4,9 @@ A recommendation matches every photo image object of a node's category to
 the node's mesh (role statistics by visibility sampling, then one
 assignment per photo) and lays out every state for the theme adaptation.
 On the same meshes and the same database, the next session's first
-Recommend finds them here instead of computing them again; so does Colorize
-from photo the role-label views it renders of a mesh (bridge/label_views.py). Every entry is
+Recommend finds them here instead of computing them again, and its first
+write the UV layer of each mesh (bridge/uv.py); so does Colorize from photo
+the role-label views it renders of a mesh (bridge/label_views.py). Every entry is
 keyed by a digest of all it is computed from, the code computing it
 included (core/array_store.py), and holds exactly what was computed (float64
 as floats, text as text), so what is found is bit for bit what computing
@@ -25,6 +26,7 @@ ROLE_STATS = "role_stats"
 PHOTO_MATCHES = "photo_matches"
 LAYOUTS = "layouts"
 LABEL_VIEWS = "label_views"   # bridge/label_views.py: the role-label renders of a mesh that photo colorizing reads
+UV_LAYERS = "uv_layers"       # bridge/uv.py: the metre-scaled UVs the first write makes of each mesh
 SEPARATOR = "|"
 
 _stores: dict = {}

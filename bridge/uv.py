@@ -3,15 +3,22 @@
 Materials sample textures through FCOL_UV, where one UV unit is one metre of
 surface, so a swatch's real-world tile size gives world-scale tiling on any
 object. The object's own maps stay untouched for its original materials.
+A layer made once is remembered in memory and kept on disk beside the
+feature cache (bridge/kept.py), by what it is made from.
 """
 
+import functools
 import hashlib
+import importlib.metadata
+import sys
 from collections import OrderedDict
 
 import numpy as np
 
 from ..core import components
 from ..core import uv as core_uv
+from ..core.array_store import code_digest
+from . import kept
 from .mesh import positions_and_corners, read_mesh, world_area_scale
 
 UV_LAYER = "FCOL_UV"
@@ -42,8 +49,7 @@ def ensure_uv_layer(obj) -> str:
         _made.move_to_end(digest)
         how, uvs = found
     else:
-        arrays = read_mesh(mesh)
-        how, uvs = _make_uvs(arrays, arrays.polygon_areas * scale, layers)
+        how, uvs = _kept_or_made(digest, mesh, scale, layers)
         _made[digest] = (how, uvs)
         while len(_made) > 1 and sum(u.nbytes for _, u in _made.values()) > MADE_BYTES:
             _made.popitem(last=False)
@@ -57,6 +63,32 @@ def ensure_uv_layer(obj) -> str:
     if render >= 0:
         mesh.uv_layers[render].active_render = True
     return how
+
+
+def _kept_or_made(digest: bytes, mesh, scale, layers) -> tuple:
+    """(how, uvs) as an earlier session made them for the same inputs (kept on disk beside the feature
+    cache, bridge/kept.py), else made now and kept."""
+    key = f"{digest.hex()}-{_code_digest()}"
+    found = kept.store(kept.UV_LAYERS).get(key)
+    if found is not None and found.get("uvs") is not None and found["uvs"].dtype == np.float32 \
+            and found["uvs"].shape == (2 * len(mesh.loops),) and found.get("how") is not None:
+        uvs = found["uvs"]
+        uvs.setflags(write=False)
+        return str(found["how"]), uvs
+    arrays = read_mesh(mesh)
+    how, uvs = _make_uvs(arrays, arrays.polygon_areas * scale, layers)
+    kept.store(kept.UV_LAYERS).put(key, {"how": np.array(how), "uvs": uvs})
+    return how, uvs
+
+
+@functools.lru_cache(maxsize=1)
+def _code_digest() -> str:
+    """This module's and core/uv.py's code and xatlas's version: what else decides the layer."""
+    try:
+        xatlas = importlib.metadata.version("xatlas")
+    except importlib.metadata.PackageNotFoundError:
+        xatlas = "none"
+    return f"{code_digest(sys.modules[__name__], core_uv, components)}-{xatlas}"
 
 
 def _inputs_digest(mesh, scale, layers) -> bytes:
