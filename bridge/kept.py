@@ -10,7 +10,8 @@ the role-label views it renders of a mesh (bridge/label_views.py). Every entry i
 keyed by a digest of all it is computed from, the code computing it
 included (core/array_store.py), and holds exactly what was computed (float64
 as floats, text as text), so what is found is bit for bit what computing
-would give; anything unreadable is computed again.
+would give; anything unreadable is computed again. Segmentations are kept
+too (bridge/segment.py), by the mesh and the files of the classifier sets.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ import hashlib
 
 import numpy as np
 
-from ..core import photo_match
+from ..core import components, face_labels, jointboost, mesh_features, photo_match, roles, segmentation
+from ..core import single_piece
 from ..core.array_store import ArrayStore, code_digest
 
 ROLE_STATS = "role_stats"
@@ -27,6 +29,7 @@ PHOTO_MATCHES = "photo_matches"
 LAYOUTS = "layouts"
 LABEL_VIEWS = "label_views"   # bridge/label_views.py: the role-label renders of a mesh that photo colorizing reads
 UV_LAYERS = "uv_layers"       # bridge/uv.py: the metre-scaled UVs the first write makes of each mesh
+SEGMENTATIONS = "segmentations"  # bridge/segment.py: a mesh's roles (and image parts) by the classifiers
 SEPARATOR = "|"
 
 _stores: dict = {}
@@ -105,3 +108,55 @@ def photo_matches_of(arrays: dict, photos: list) -> list | None:
         out.append((tuple(tuple(t.split(SEPARATOR)) if t else () for t in texts[start:start + n]), float(c)))
         start += n
     return out
+
+
+# --- segmentations ---------------------------------------------------------------------------------------
+
+def folder_digest(folder) -> str:
+    """A digest of the files of a classifier folder: what a loaded set was read from."""
+    from pathlib import Path
+
+    digest = hashlib.blake2b(digest_size=16)
+    for path in sorted(p for p in Path(folder).iterdir() if p.is_file()):
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def segmentation_key(geometry_digest: bytes, scale: np.ndarray, category: str, parts, classifiers: str,
+                     face_classifiers: str) -> str:
+    """segmentation.segment of one mesh, scaled, by classifier sets of these contents (folder_digest)."""
+    return _digest(SEGMENTATIONS, code_digest(segmentation, single_piece, face_labels, jointboost, mesh_features,
+                                              components, roles),
+                   geometry_digest, np.asarray(scale, dtype=np.float64).tobytes(), category,
+                   None if parts is None else tuple(tuple(p) for p in parts), classifiers, face_classifiers)
+
+
+def segmentation_arrays(seg) -> dict:
+    out = {"roles": np.array(seg.roles, dtype=str), "tri_component": seg.tri_component,
+           "component_area": seg.component_area, "role_scores": seg.role_scores,
+           "component_role": seg.component_role, "confidence": seg.confidence, "note": np.array(seg.note)}
+    if seg.parts is not None:
+        out["parts"] = np.array([SEPARATOR.join(p) for p in seg.parts], dtype=str)
+        out["component_part"] = seg.component_part
+    return out
+
+
+def segmentation_of(arrays: dict, category_roles: tuple, parts):
+    """The Segmentation of segmentation_arrays' columns; None when they are not of these roles and parts."""
+    try:
+        roles_, note = tuple(arrays["roles"].tolist()), str(arrays["note"])
+        columns = [arrays[k] for k in ("tri_component", "component_area", "role_scores", "component_role",
+                                       "confidence")]
+        stored = (tuple(tuple(t.split(SEPARATOR)) if t else () for t in arrays["parts"].tolist())
+                  if "parts" in arrays else None)
+        component_part = arrays.get("component_part")
+    except (KeyError, TypeError, ValueError):
+        return None
+    wanted = None if parts is None else tuple(tuple(p) for p in parts)
+    n = len(columns[1])
+    if roles_ != tuple(category_roles) or stored != wanted or (wanted is not None and component_part is None) \
+            or columns[2].shape != (n, len(roles_)) or any(len(c) != n for c in columns[3:]):
+        return None
+    tri_component, component_area, role_scores, component_role, confidence = columns
+    return segmentation.Segmentation(roles_, tri_component, component_area, role_scores, component_role, stored,
+                                     component_part, confidence, note)

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..core import roles, segmentation, single_piece
 from ..core.face_labels import FaceLabelError
+from . import kept
 from .cache import load_cached
 from .mesh import positions_and_corners
 
@@ -48,15 +49,34 @@ def feature_cache() -> segmentation.FeatureCache:
 
 
 def get_classifiers(root: Path = BUNDLED) -> segmentation.ClassifierSet:
-    return load_cached(root / segmentation.INDEX, segmentation.ClassifierSet.load)
+    return _known(load_cached(root / segmentation.INDEX, segmentation.ClassifierSet.load), root)
 
 
 def get_face_classifiers(root: Path = BUNDLED_FACES) -> single_piece.FaceClassifierSet | None:
     """The per-face classifiers for single-piece meshes; None (components only) when missing or stale."""
     try:
-        return load_cached(root / single_piece.INDEX, load_face_classifiers)
+        return _known(load_cached(root / single_piece.INDEX, load_face_classifiers), root)
     except FaceLabelError:
         return None
+
+
+_contents: dict = {}  # id of a loaded classifier set -> (the set, the digest of the files it was read from)
+
+
+def _known(classifier_set, folder: Path):
+    """The set, its content digest remembered (bridge/kept.folder_digest): segmentations by it are kept."""
+    found = _contents.get(id(classifier_set))
+    if found is None or found[0] is not classifier_set:
+        _contents[id(classifier_set)] = (classifier_set, kept.folder_digest(folder))
+    return classifier_set
+
+
+def _content(classifier_set) -> str | None:
+    """The content digest of a set loaded from a folder, "none" for no set, None for any other set."""
+    if classifier_set is None:
+        return "none"
+    found = _contents.get(id(classifier_set))
+    return found[1] if found is not None and found[0] is classifier_set else None
 
 
 def load_face_classifiers(folder: Path) -> single_piece.FaceClassifierSet:
@@ -126,6 +146,25 @@ def mesh_geometry(mesh) -> _Geometry:
     return _remember(_geometry, key, _Geometry(positions, corners, tri_polygon, triangles), GEOMETRY_CAPACITY)
 
 
+def _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers):
+    """segmentation.segment of the mesh, or what an earlier session got of the same mesh by classifier sets
+    of the same files (kept on disk beside the feature cache, bridge/kept.py); sets not read from a folder
+    (the fallback, a script's own) are not kept."""
+    contents = (_content(classifiers), _content(face_classifiers))
+    key = None
+    if None not in contents and category in roles.BY_NAME:
+        key = kept.segmentation_key(geometry.digest, scale, category, parts, *contents)
+        found = kept.store(kept.SEGMENTATIONS).get(key)
+        result = kept.segmentation_of(found, roles.category(category).roles, parts) if found is not None else None
+        if result is not None:
+            return result
+    result = segmentation.segment(geometry.vertices * scale, geometry.triangles, category, classifiers,
+                                  parts=parts, cache=feature_cache(), face_classifiers=face_classifiers)
+    if key is not None:
+        kept.store(kept.SEGMENTATIONS).put(key, kept.segmentation_arrays(result))
+    return result
+
+
 def clear_caches() -> None:
     """Forget the remembered geometry and segmentations (the feature cache stays)."""
     _geometry.clear()
@@ -165,8 +204,7 @@ def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[se
     if found is not None and found[0] is classifiers and found[1] is face_classifiers:
         _segmentations.move_to_end(key)
         return found[2], found[3]
-    result = segmentation.segment(geometry.vertices * scale, geometry.triangles, category, classifiers,
-                                  parts=parts, cache=feature_cache(), face_classifiers=face_classifiers)
+    result = _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers)
     polygon_component = np.zeros(len(obj.data.polygons), dtype=np.int64)
     polygon_component[geometry.tri_polygon] = result.tri_component
     for array in (polygon_component, result.tri_component, result.component_area, result.role_scores,

@@ -1,9 +1,9 @@
 """What is kept on disk between sessions changes nothing: cached and uncached runs write the same materials.
 
 The headless Recommend of the living room runs twice in fresh processes with
-one user folder: first with it empty (segment features, role statistics,
-photo matches, layouts and UV layers all computed, then kept), then again
-(all read back). Both save the scene; every material they wrote is compared bit for
+one user folder: first with it empty (segment features, segmentations,
+role statistics, photo matches, layouts and UV layers all computed, then
+kept), then again (all read back). Both save the scene; every material they wrote is compared bit for
 bit: each node's inputs, the images it reads, which slot each face takes, and
 the UV coordinates and the colorization record on each object.
 """
@@ -22,7 +22,7 @@ pytestmark = pytest.mark.blender
 
 ROOT = Path(__file__).resolve().parents[1]
 ROOM = ROOT / "samples" / "scenes" / "living_room" / "scene.json"
-KEPT = ("features", "role_stats", "photo_matches", "layouts", "uv_layers")
+KEPT = ("features", "segmentations", "role_stats", "photo_matches", "layouts", "uv_layers")
 
 
 def _recommend(user: Path, blend: Path):
