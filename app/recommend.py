@@ -23,6 +23,7 @@ from ..core.errors import ColorizerError
 from ..core.palette import parse_theme, to_hex
 from . import result
 from . import writing
+from .blas import one_thread_while
 from .colorize import plan_notices
 from .options import Options, theme_rgb
 from .result import Notice, Result
@@ -64,6 +65,7 @@ class Job:
         """Ask the sampler to stop at its next sweep; the best sample so far is kept."""
         self.stop_requested = True
 
+    @one_thread_while
     def sample(self, progress=None) -> None:
         def tick(fraction):
             self.fraction = float(fraction)
@@ -79,6 +81,7 @@ class Job:
             self.error = exc
 
 
+@one_thread_while
 def start(objects, theme, options: Options, *, scene) -> Job:
     """Check the request and build the scene's MRF; raises ColorizerError and changes nothing."""
     theme = theme_rgb(theme)
@@ -102,6 +105,7 @@ def start(objects, theme, options: Options, *, scene) -> Job:
     return Job(scene, options, db, lib, nodes, objects_of, locks, left_out, problem, surfaces)
 
 
+@one_thread_while
 def finish(job: Job) -> Result:
     """Plan the best sample, check it, write it and store the ranked samples."""
     if job.error is not None:
@@ -220,6 +224,7 @@ def _stored_theme(settings) -> tuple:
     return theme, float(settings.scheme_samples_strength)
 
 
+@one_thread_while
 def apply_sample(scene, index: int, options: Options) -> Result:
     """Colorize the scene by stored sample `index` (0 the best) of the last recommendation."""
     start = time.perf_counter()
