@@ -2,11 +2,12 @@
 
 An action's arrays are small (a room's palettes and a few thousand MRF
 states): the BLAS library's own threads, woken for each small product and
-left spinning after it, cost more than they give. On this two-core machine
-they made a warm Recommend plus write of the living room take 0.13-0.14 s
-instead of 0.085 s (`dev.bench --only recommend_write`, run beside the
-same with OPENBLAS_NUM_THREADS=1), with the same results bit for bit. The
-limit is the process's while the action runs and is put back after it.
+left spinning after it, cost more than they give. On this two-core machine,
+in runs of `dev.bench --only recommend_write` beside the same with
+OPENBLAS_NUM_THREADS=1, they made a warm Recommend plus write take
+0.09-0.14 s on the living room and 0.13-0.15 s on the meeting room against
+0.085 s and 0.09-0.10 s, with the same results bit for bit. The limit is
+the process's while the action runs and is put back after it.
 """
 
 from __future__ import annotations
