@@ -35,8 +35,10 @@ test-network: setup models
 demo: setup
 	$(DEV).demo --out out/demo.png
 
+# The warm timings, then the cold start in fresh processes (dev/bench_cold.py).
 bench: setup models
 	$(DEV).bench --out reports/bench.json
+	$(DEV).bench --cold --runs 7 --out reports/bench.json
 
 # Rebuilds the texture library in database/textures from the real swatches.
 sh3d:

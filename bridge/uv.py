@@ -3,6 +3,8 @@
 Materials sample textures through FCOL_UV, where one UV unit is one metre of
 surface, so a swatch's real-world tile size gives world-scale tiling on any
 object. The object's own maps stay untouched for its original materials.
+A layer made once is remembered in memory and kept on disk beside the
+feature cache (bridge/kept.py), by what it is made from.
 
 Two kinds of mesh get no FCOL_UV: one that already has Blender's maximum of
 UV maps (a new one cannot be added, and the user's own are not ours to
@@ -11,13 +13,18 @@ Their swatches are box-projected in object space instead (the materials'
 "box" variant, bridge/materials.py), which tileable swatches suit.
 """
 
+import functools
 import hashlib
+import importlib.metadata
+import sys
 from collections import OrderedDict
 
 import numpy as np
 
 from ..core import components
 from ..core import uv as core_uv
+from ..core.array_store import code_digest
+from . import kept
 from .mesh import positions_and_corners, read_mesh, world_area_scale
 
 UV_LAYER = "FCOL_UV"
@@ -57,8 +64,7 @@ def ensure_uv_layer(obj) -> str:
         _made.move_to_end(digest)
         how, uvs = found
     else:
-        arrays = read_mesh(mesh)
-        how, uvs = _make_uvs(arrays, arrays.polygon_areas * scale, layers)
+        how, uvs = _kept_or_made(digest, mesh, scale, layers)
         if uvs is None:
             return how
         _made[digest] = (how, uvs)
@@ -74,6 +80,33 @@ def ensure_uv_layer(obj) -> str:
     if render >= 0:
         mesh.uv_layers[render].active_render = True
     return how
+
+
+def _kept_or_made(digest: bytes, mesh, scale, layers) -> tuple:
+    """(how, uvs) as an earlier session made them for the same inputs (kept on disk beside the feature
+    cache, bridge/kept.py), else made now and kept; (BOX, None), never kept, for a mesh to box-map."""
+    key = f"{digest.hex()}-{_code_digest()}"
+    found = kept.store(kept.UV_LAYERS).get(key)
+    if found is not None and found.get("uvs") is not None and found["uvs"].dtype == np.float32 \
+            and found["uvs"].shape == (2 * len(mesh.loops),) and found.get("how") is not None:
+        uvs = found["uvs"]
+        uvs.setflags(write=False)
+        return str(found["how"]), uvs
+    arrays = read_mesh(mesh)
+    how, uvs = _make_uvs(arrays, arrays.polygon_areas * scale, layers)
+    if uvs is not None:
+        kept.store(kept.UV_LAYERS).put(key, {"how": np.array(how), "uvs": uvs})
+    return how, uvs
+
+
+@functools.lru_cache(maxsize=1)
+def _code_digest() -> str:
+    """This module's and core/uv.py's code and xatlas's version: what else decides the layer."""
+    try:
+        xatlas = importlib.metadata.version("xatlas")
+    except importlib.metadata.PackageNotFoundError:
+        xatlas = "none"
+    return f"{code_digest(sys.modules[__name__], core_uv, components)}-{xatlas}"
 
 
 def _inputs_digest(mesh, scale, layers) -> bytes:

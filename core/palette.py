@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -31,6 +32,18 @@ class Palette:
     colors: np.ndarray  # (5, 3) sRGB in [0, 1], largest bin first
     weights: np.ndarray  # (5,) share of the region's pixels
 
+    @cached_property
+    def lab(self) -> np.ndarray:
+        """The colours in CIELAB (5, 3): srgb_to_lab(colors), or the database's stored copy of it."""
+        return srgb_to_lab(self.colors)
+
+    @staticmethod
+    def with_lab(colors: np.ndarray, weights: np.ndarray, lab: np.ndarray) -> "Palette":
+        """A palette whose CIELAB is known already (the database stores it: core/database_arrays.py)."""
+        palette = Palette(colors, weights)
+        palette.__dict__["lab"] = lab  # what cached_property would have stored; the dataclass stays frozen
+        return palette
+
     def to_json(self) -> dict:
         return {
             "colors": [to_hex(c) for c in self.colors],
@@ -39,7 +52,7 @@ class Palette:
 
     @staticmethod
     def from_json(data: dict) -> "Palette":
-        colors = np.array([parse_hex(h) for h in data["colors"]], dtype=np.float64)
+        colors = parse_hex_codes(data["colors"])
         weights = np.asarray(data["weights"], dtype=np.float64)
         if colors.shape != (PALETTE_SIZE, 3) or weights.shape != (PALETTE_SIZE,):
             raise PaletteError("a stored palette must have five colours and five weights")
@@ -174,6 +187,20 @@ def parse_hex(code: str) -> np.ndarray:
     if len(digits) == 3:
         digits = "".join(ch * 2 for ch in digits)
     return np.array([int(digits[i : i + 2], 16) for i in (0, 2, 4)], dtype=np.float64) / 255.0
+
+
+def parse_hex_codes(codes) -> np.ndarray:
+    """(N, 3) sRGB of hex codes, exactly what parse_hex gives each: the usual '#A1B2C3' form all at once
+    (a database or library loads thousands), any other form one by one."""
+    if isinstance(codes, (list, tuple)) and all(type(c) is str and len(c) == 7 and c[0] == "#" for c in codes):
+        try:
+            digits = bytes.fromhex("".join(c[1:] for c in codes))
+        except ValueError:
+            digits = b""
+        # fromhex skips spaces: 3 bytes a code means every one of the 6N characters was a hex digit
+        if len(digits) == 3 * len(codes):
+            return np.frombuffer(digits, dtype=np.uint8).reshape(-1, 3).astype(np.float64) / 255.0
+    return np.array([parse_hex(h) for h in codes], dtype=np.float64).reshape(-1, 3)
 
 
 def to_hex(color) -> str:

@@ -357,6 +357,9 @@ def palette_space(r) -> list:
         table(["space", "queries", "top-1", "top-10", "mean reciprocal rank"], rows))
 
 
+COLD_COMMAND = "make bench"  # its second step: python -m dev.bench --cold --runs 7
+
+
 def bench(r) -> list:
     b = r["bench"]
     seg = [[f"{b['segment_triangles'][k]:,}", f"{b['segment_cold_s'][k]:.2f} s",
@@ -378,7 +381,23 @@ def bench(r) -> list:
             ["batch, scenes a minute, 1 / 2 workers", f"{runs['jobs1']:g} / {runs['jobs2']:g}"],
             ["batch with renders, 1 / 2 workers", f"{runs['jobs1_render']:g} / {runs['jobs2_render']:g}"],
             ["batch peak memory per worker", f"{b['batch_peak_rss_mb']:.0f} MB"],
+            [f"colorize a {b['colorize_500k_faces']:,}-face model without UVs ({b['colorize_500k_uv_mapping']} "
+             "mapping)", f"{b['colorize_500k_s']:.2f} s"],
         ])
+        + ["", f"The first Recommend after Blender starts (`{COLD_COMMAND}`), each a median of "
+           f"{b['cold']['runs']} fresh processes, load average {b['cold']['load_average'][0]:g} during the runs:", "",
+           *table(["measure", "wall", "CPU"], [
+               ["Blender's own start (the bpy module, a factory-empty scene)", f"{b['cold']['blender_start_s']:.2f} s",
+                f"{b['cold']['blender_start_cpu_s']:.2f} s"],
+               ["the extension's enable", f"{b['cold']['enable_s']:.2f} s", ""],
+               ["the database's load", f"{b['cold']['database_load_s']:.2f} s", ""],
+               ["the headless first Recommend of the living room, whole process",
+                f"{b['cold']['first_recommend_s']:.2f} s", f"{b['cold']['first_recommend_cpu_s']:.2f} s"],
+               ["of it beyond Blender's own start", f"{b['cold']['first_recommend_over_blender_start_s']:.2f} s",
+                f"{b['cold']['first_recommend_over_blender_start_cpu_s']:.2f} s"],
+               ["the first and the second Recommend in a session (the panel's first and second click)",
+                f"{b['cold']['first_click_s']:.2f} s / {b['cold']['second_recommend_s']:.2f} s", ""],
+           ])]
         + ["", "Segmentation, cold (features and vote) and with the features cached:", "",
            *table(["triangles", "cold", "cached"], seg),
            "", "Recommend and write a sample scene (the whole action; no render), warm and the first time "
@@ -451,8 +470,9 @@ def headline(reports: dict) -> str:
         ["theme followed: specificity, 1 = no effect (the paper's method)",
          f"{num(theme_m['adapted']['specificity'], 3)} ({num(theme_m['paper']['specificity'], 3)})",
          link("make eval-theme", "Theme strength")],
-        ["recommend and write a sample scene", f"{min(writes):.2f}-{max(writes):.2f} s", bench_link],
-        ["batch, scenes a minute (1 worker)", f"{b['batch_scenes_per_min']['jobs1']:g}", bench_link],
+        ["recommend and write a sample scene, warm", f"{min(writes):.2f}-{max(writes):.2f} s", bench_link],
+        ["the first Recommend after Blender starts, beyond Blender's own start",
+         f"{b['cold']['first_recommend_over_blender_start_s']:.2f} s", bench_link],
     ]
     return "\n".join([HEADLINE_BEGIN, *table(["what", "figure", "measured by"], rows), HEADLINE_END])
 
