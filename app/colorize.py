@@ -14,6 +14,7 @@ import numpy as np
 
 from ..bridge import colorization, library
 from ..core import materials, part_swatches
+from ..core.blas import one_thread_while
 from ..core.errors import ColorizerError
 from . import result, scope, writing
 from .options import Options
@@ -60,6 +61,7 @@ def _finish(action, message, pairs, notices, timings, **data) -> Result:
     return Result(action, message, list(reports), notices, timings, reports, data)
 
 
+@one_thread_while
 def by_image(objects, image_object_id: str, options: Options) -> Result:
     """Colorize the objects like the database image object `image_object_id`."""
     start = time.perf_counter()
@@ -105,6 +107,7 @@ def fit_is_good(aligned: dict) -> bool:
     return aligned["iou"] >= silhouette.MIN_IOU and not aligned["touches_edges"]
 
 
+@one_thread_while
 def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = False, mask_path=None) -> Result:
     """Colorize the selected furniture after a photo of a piece of furniture.
 
@@ -191,6 +194,7 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
     return done
 
 
+@one_thread_while
 def scene_by_example(objects, record_id: str, options: Options) -> Result:
     """Every furniture object among `objects` follows its counterpart in the scene record `record_id`."""
     start = time.perf_counter()
@@ -241,6 +245,7 @@ def scene_by_example(objects, record_id: str, options: Options) -> Result:
                    without_counterpart=[o.name for o in unmatched])
 
 
+@one_thread_while
 def pick_swatch(obj, part: int, choice: int, options: Options, *, step: int = 1) -> Result:
     """Put alternative `choice` (-1: `step` on from the current one) on part `part` of a colorized object."""
     colorization.check_colorized(obj)
@@ -259,6 +264,7 @@ def pick_swatch(obj, part: int, choice: int, options: Options, *, step: int = 1)
                   {"part": part, "choice": choice, "swatch": swatch.id})
 
 
+@one_thread_while
 def assign_part(obj, part: int, selected: np.ndarray) -> Result:
     """Give the components of the `selected` polygons to `part` (the materials follow)."""
     colorization.check_move(obj, selected, part)

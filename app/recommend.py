@@ -23,7 +23,7 @@ from ..core.errors import ColorizerError
 from ..core.palette import parse_theme, to_hex
 from . import result
 from . import writing
-from .blas import one_thread_while
+from ..core.blas import one_thread_while
 from .colorize import plan_notices
 from .options import Options, theme_rgb
 from .result import Notice, Result

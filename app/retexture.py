@@ -8,6 +8,7 @@ import numpy as np
 
 from ..bridge import library, materials, mesh, slots
 from ..core import retexture as core_retexture
+from ..core.blas import one_thread_while
 from . import result, scope, writing
 from .options import Options, theme_rgb
 from .result import Notice, Result
@@ -41,6 +42,7 @@ def _slot_groups(objects):
     return groups, members
 
 
+@one_thread_while
 def retexture(objects, theme, options: Options) -> Result:
     """Every material slot of the objects takes the swatch of its category nearest a theme colour."""
     start = time.perf_counter()

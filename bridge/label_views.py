@@ -242,7 +242,7 @@ def read_photo(obj, category: str, pixels, *, box=None, seed: int = 0, classifie
     `library`, a role whose natural material cannot come in the colour read
     is planned as paint (silhouette.reachable_material).
     """
-    from ..core import photo_match
+    from ..core import photo_match, photo_parts
     from . import segment
 
     times = {}

@@ -31,6 +31,7 @@ from scipy.sparse.csgraph import connected_components
 from . import components, mesh_features, roles, single_piece
 from . import evidence as model_evidence
 from .array_store import ArrayStore
+from .blas import one_thread_while
 from .errors import ColorizerError
 from .face_labels import FaceLabelError
 from .jointboost import JointBoost
@@ -430,6 +431,7 @@ def z_up(vertices, up: str = "z") -> np.ndarray:
     return np.column_stack([vertices[:, 0], -vertices[:, 2], vertices[:, 1]])
 
 
+@one_thread_while  # the same scores whoever calls (core/blas.py)
 def segment(vertices, triangles, category: str, classifiers: ClassifierSet | None, *, parts=None,
             tri_component=None, component_group=None, up: str = "z", cache: FeatureCache | None = None,
             seed: int = 0, face_classifiers: single_piece.FaceClassifierSet | None = None,

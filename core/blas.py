@@ -1,5 +1,11 @@
 """One BLAS thread while an action computes.
 
+Also what keeps results the same whoever computes them: a product summed by
+two threads differs in its last bits from one summed by one (a sofa's role
+scores by up to 5e-20), and results kept on disk (bridge/kept.py) are read
+back by actions of every kind, so each action and the segmentation compute
+with one thread.
+
 An action's arrays are small (a room's palettes and a few thousand MRF
 states): the BLAS library's own threads, woken for each small product and
 left spinning after it, cost more than they give. On this two-core machine,
