@@ -41,7 +41,7 @@ from ..core import segmentation as core_segmentation
 from ..core.database import DatabaseError
 from ..core.errors import ColorizerError
 from ..core.palette import DEFAULT_SPACE, parse_hex, to_hex
-from . import database, kept, materials, mesh, segment
+from . import database, kept, materials, mesh, modes, segment
 
 NO_CATEGORY = "NONE"
 
@@ -431,6 +431,8 @@ def _record(obj, plan: ObjectPlan) -> None:
             item = slot.alternatives.add()
             item.swatch_id = alternative.swatch.id
             item.distance = alternative.distance
+    with modes.object_mode([obj]):  # an attribute written in Edit Mode is lost when it ends
+        mesh.write_colorized_components(obj.data, plan.polygon_component)
     record_components(obj, plan.polygon_component)
     state.colorized_by = plan.image_object.id
     state.colorize_note = plan.note
@@ -549,8 +551,9 @@ def check_move(obj, selected: np.ndarray, part: int) -> None:
 
 
 def move_components(obj, selected: np.ndarray, part: int) -> tuple[np.ndarray, np.ndarray]:
-    """Give the selected faces' whole components to `part`. Returns (moved polygons mask, their components)."""
-    polygon_component = mesh.polygon_components(obj)
+    """Give the selected faces' whole components (the pieces the colorization labelled) to `part`. Returns
+    (moved polygons mask, their components)."""
+    polygon_component = mesh.colorized_components(obj)
     chosen = np.unique(polygon_component[np.asarray(selected, dtype=bool)])
     moved = np.isin(polygon_component, chosen)
     mesh_data = obj.data

@@ -515,6 +515,7 @@ def _restore_in_place(obj):
         attr.data.foreach_get("value", indices)
         mesh.attributes.remove(attr)
         mesh.polygons.foreach_set("material_index", indices)
+    bridge_mesh.remove_colorized_components(mesh)
     uv.remove_uv_layer(obj)
     mesh.update()
 

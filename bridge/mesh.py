@@ -122,6 +122,43 @@ def polygon_components(obj) -> np.ndarray:
     )
 
 
+# The pieces the colorization gave its parts, one id per polygon: connected components cut by materials, a
+# pane cut from its frame, or a single piece split by its face labels. Assign to Part moves these, not the
+# connected components, or one piece of a split mesh would take the whole mesh with it.
+COLORIZED_COMPONENT_ATTRIBUTE = "fcol_component"
+
+
+def write_colorized_components(mesh, polygon_component) -> None:
+    """Keep the colorization's piece of every polygon on the mesh (saved with the file, undone with it)."""
+    values = np.ascontiguousarray(polygon_component, dtype=np.int32)
+    attr = mesh.attributes.get(COLORIZED_COMPONENT_ATTRIBUTE)
+    if attr is not None and (attr.domain != "FACE" or attr.data_type != "INT"):
+        mesh.attributes.remove(attr)
+        attr = None
+    if attr is None:
+        attr = mesh.attributes.new(COLORIZED_COMPONENT_ATTRIBUTE, "INT", "FACE")
+    attr.data.foreach_set("value", values)
+
+
+def remove_colorized_components(mesh) -> None:
+    attr = mesh.attributes.get(COLORIZED_COMPONENT_ATTRIBUTE)
+    if attr is not None:
+        mesh.attributes.remove(attr)
+
+
+def colorized_components(obj) -> np.ndarray:
+    """The colorization's piece of every polygon; the connected components where none is kept (a file
+    colorized before the pieces were kept)."""
+    attr = obj.data.attributes.get(COLORIZED_COMPONENT_ATTRIBUTE)
+    if attr is None or attr.domain != "FACE" or attr.data_type != "INT" or len(attr.data) != len(obj.data.polygons):
+        return polygon_components(obj)
+    values = np.empty(len(attr.data), dtype=np.int32)
+    attr.data.foreach_get("value", values)
+    if len(values) and values.min() < 0:
+        return polygon_components(obj)
+    return values.astype(np.int64)
+
+
 def slot_areas(obj) -> np.ndarray:
     """World surface area under each material slot."""
     arrays = read_mesh(obj.data)

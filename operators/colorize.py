@@ -104,7 +104,7 @@ class FCOL_OT_pick_part_swatch(bpy.types.Operator):
 
 
 class FCOL_OT_assign_part(bpy.types.Operator):
-    """Move the selected faces' whole components to a part of the colorization (Edit Mode)"""
+    """Move the selected faces' whole pieces, as the colorization labelled them, to a part of it (Edit Mode)"""
 
     bl_idname = "fcol.assign_part"
     bl_label = "Assign to Part"
@@ -129,7 +129,7 @@ class FCOL_OT_assign_part(bpy.types.Operator):
             if result is not None:
                 from ..bridge import mesh
 
-                moved = np.isin(mesh.polygon_components(obj), result.data["components"])
+                moved = np.isin(mesh.colorized_components(obj), result.data["components"])
                 _select_polygons(obj.data, moved)
         finally:
             if editing:

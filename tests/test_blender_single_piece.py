@@ -51,3 +51,46 @@ def test_one_piece_sofa_is_colorized_in_several_parts(one_piece_sofa):
     assert sum(1 for p in report["parts"] if p["components"]) >= 2
     assert bpy.ops.fcol.restore_originals() == {"FINISHED"}
     assert len(obj.material_slots) == 0
+
+
+def _material_indices(obj):
+    indices = np.empty(len(obj.data.polygons), dtype=np.int32)
+    obj.data.polygons.foreach_get("material_index", indices)
+    return indices
+
+
+def test_assign_part_on_a_split_piece_moves_only_that_piece(one_piece_sofa):
+    """The sofa is one connected piece: Assign to Part moves the selected face's labelled piece, not the sofa."""
+    import bmesh
+
+    obj = one_piece_sofa
+    assert bpy.ops.fcol.colorize_by_image(image_object=_sofa_render().id) == {"FINISHED"}
+    before = _material_indices(obj)
+    pieces = mesh.colorized_components(obj)
+    assert len(np.unique(pieces)) >= 2 and mesh.polygon_components(obj).max() == 0
+    face = int(np.argmax(np.bincount(pieces)[pieces] < len(pieces) // 2))  # a face of a piece under half the mesh
+    piece = pieces == pieces[face]
+    source = int(before[face])
+    target = (source + 1) % len(obj.fcol.slots)
+
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="DESELECT")
+    edit = bmesh.from_edit_mesh(obj.data)
+    edit.faces.ensure_lookup_table()
+    edit.faces[face].select_set(True)
+    bmesh.update_edit_mesh(obj.data)
+    assert bpy.ops.fcol.assign_part(part=target) == {"FINISHED"}
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+    after = _material_indices(obj)
+    assert (after[piece] == target).all()
+    np.testing.assert_array_equal(after[~piece], before[~piece])  # the rest of the one piece stays
+    assert 0 < piece.sum() < len(piece) // 2
+    selected = np.zeros(len(obj.data.polygons), dtype=bool)
+    obj.data.polygons.foreach_get("select", selected)
+    np.testing.assert_array_equal(selected, piece)
+    component = int(pieces[face])
+    assert component in {c.index for c in obj.fcol.slots[target].components}
+    assert component not in {c.index for c in obj.fcol.slots[source].components}
+    assert bpy.ops.fcol.restore_originals() == {"FINISHED"}
+    assert mesh.COLORIZED_COMPONENT_ATTRIBUTE not in obj.data.attributes
