@@ -6,7 +6,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from furniture_colorizer.bridge import colorization, library, mesh  # noqa: E402
-from single_piece_mesh import SOFA, joined, read  # noqa: E402
+from single_piece_mesh import ROOT, SOFA, joined, read  # noqa: E402
 
 pytestmark = pytest.mark.blender
 
@@ -53,6 +53,20 @@ def test_one_piece_sofa_is_colorized_in_several_parts(one_piece_sofa):
     assert len(obj.material_slots) == 0
 
 
+def _assign_in_edit_mode(obj, face, part):
+    """Select one face in Edit Mode and Assign to Part, as the panel's user does."""
+    import bmesh
+
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="DESELECT")
+    edit = bmesh.from_edit_mesh(obj.data)
+    edit.faces.ensure_lookup_table()
+    edit.faces[face].select_set(True)
+    bmesh.update_edit_mesh(obj.data)
+    assert bpy.ops.fcol.assign_part(part=part) == {"FINISHED"}
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
 def _material_indices(obj):
     indices = np.empty(len(obj.data.polygons), dtype=np.int32)
     obj.data.polygons.foreach_get("material_index", indices)
@@ -61,8 +75,6 @@ def _material_indices(obj):
 
 def test_assign_part_on_a_split_piece_moves_only_that_piece(one_piece_sofa):
     """The sofa is one connected piece: Assign to Part moves the selected face's labelled piece, not the sofa."""
-    import bmesh
-
     obj = one_piece_sofa
     assert bpy.ops.fcol.colorize_by_image(image_object=_sofa_render().id) == {"FINISHED"}
     before = _material_indices(obj)
@@ -73,14 +85,7 @@ def test_assign_part_on_a_split_piece_moves_only_that_piece(one_piece_sofa):
     source = int(before[face])
     target = (source + 1) % len(obj.fcol.slots)
 
-    bpy.ops.object.mode_set(mode="EDIT")
-    bpy.ops.mesh.select_all(action="DESELECT")
-    edit = bmesh.from_edit_mesh(obj.data)
-    edit.faces.ensure_lookup_table()
-    edit.faces[face].select_set(True)
-    bmesh.update_edit_mesh(obj.data)
-    assert bpy.ops.fcol.assign_part(part=target) == {"FINISHED"}
-    bpy.ops.object.mode_set(mode="OBJECT")
+    _assign_in_edit_mode(obj, face, target)
 
     after = _material_indices(obj)
     assert (after[piece] == target).all()
@@ -94,3 +99,41 @@ def test_assign_part_on_a_split_piece_moves_only_that_piece(one_piece_sofa):
     assert component not in {c.index for c in obj.fcol.slots[source].components}
     assert bpy.ops.fcol.restore_originals() == {"FINISHED"}
     assert mesh.COLORIZED_COMPONENT_ATTRIBUTE not in obj.data.attributes
+
+
+SHELVES = ROOT / "samples" / "scenes" / "models" / "shelves" / "shelves.obj"  # a glass shelf (d 0.55) welded to its frame
+
+
+def test_assign_part_on_a_glass_pane_cut_from_its_frame_moves_only_the_pane(empty_scene):
+    """The shelves' glass is one connected piece with the frame; segmentation cuts it off (glass_cut), and
+    Assign to Part moves the pane alone."""
+    from furniture_colorizer.bridge import scene_builder
+
+    obj = scene_builder.import_obj_as_one(SHELVES, "Shelves")
+    obj.fcol.category = "cabinet"  # the cabinets' renders have a glass part and three others
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+    glass_slot = next(k for k, s in enumerate(obj.material_slots) if s.material.name.startswith("Material.001"))
+    glass = _material_indices(obj) == glass_slot
+    welded = mesh.polygon_components(obj)
+    mixed = [c for c in np.unique(welded[glass]) if not glass[welded == c].all()]
+    assert mixed  # glass and frame in one connected piece
+
+    database = colorization.get_database()
+    io = next(o for o in sorted(database.of_category("cabinet", "render"), key=lambda o: o.id)
+              if any(p.material_category == "glass" for p in o.parts) and len(o.parts) >= 3)
+    assert bpy.ops.fcol.colorize_by_image(image_object=io.id) == {"FINISHED"}
+    before = _material_indices(obj)
+    pieces = mesh.colorized_components(obj)
+    face = int(np.flatnonzero(glass & np.isin(welded, mixed))[0])
+    piece = pieces == pieces[face]
+    whole = welded == welded[face]
+    assert piece.sum() < whole.sum() and not piece[~glass].any()  # the pane is a piece of its own
+    # A part neither the pane nor its frame is in, so moving the frame too would show.
+    target = next(k for k in range(len(obj.fcol.slots)) if k not in set(before[whole].tolist()))
+
+    _assign_in_edit_mode(obj, face, target)
+
+    after = _material_indices(obj)
+    assert (after[piece] == target).all()
+    np.testing.assert_array_equal(after[~piece], before[~piece])  # the frame it is welded to stays
