@@ -42,8 +42,9 @@ def render_still(path, *, engine: str = "CYCLES", resolution=(480, 320), samples
     render.resolution_percentage = 100
     render.image_settings.file_format = "PNG"
     render.image_settings.color_mode = "RGB"
-    render.filepath = str(path)
-    render.use_file_extension = False  # write exactly the path asked for
+    if not quiet:  # a quiet render saves its result itself: the scene keeps its own output path
+        render.filepath = str(path)
+        render.use_file_extension = False  # write exactly the path asked for
 
     if engine == "CYCLES":
         _setup_cycles(scene, samples)

@@ -97,30 +97,40 @@ def render(args, objects, path: Path) -> str:
     if bpy.context.scene.camera is None:
         bridge_render.frame_objects(objects)
     write_whole(path, lambda partial: bridge_render.render_still(
-        partial, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples))
+        partial, engine=args.engine, resolution=tuple(args.resolution), samples=args.render_samples, quiet=True))
     return str(path)
 
 
 def run(args) -> dict:
+    import shutil
+    import tempfile
+
     from ..app import colorize
     from . import scene, writable
 
     writable.check_output_options(args)  # before any work: a result that cannot be written is not worth making
+    before = args.render.with_name(args.render.stem + "_before" + args.render.suffix) if args.before else None
+    if before is not None:
+        writable.check_writable(before, "--before")
     start = time.perf_counter()
     options = cli_args.options_from(args)
     loaded = scene.load(args.model or args.blend or args.room, category=args.category, unit=args.unit, up=args.up)
     objects = targets(args, loaded)
     extra = {"scene": loaded.as_json(), "load_s": round(time.perf_counter() - start, 3)}
-    if args.before:
-        extra["render_before"] = render(args, objects, args.render.with_name(
-            args.render.stem + "_before" + args.render.suffix))
-    if args.image_object:
-        result = colorize.by_image(objects, args.image_object, options)
-    elif args.photo:
-        result = colorize.from_photo(objects, args.photo, options, box=cli_args.box_corners(args.box),
-                                     confirm=args.confirm)
-    else:
-        result = colorize.scene_by_example(objects, args.scene_record, options)
+    with tempfile.TemporaryDirectory(prefix="fcol-before-") as held:
+        # The "before" image is rendered before the action, and put in place only after it: a refused
+        # action writes nothing.
+        held_before = render(args, objects, Path(held) / before.name) if before is not None else None
+        if args.image_object:
+            result = colorize.by_image(objects, args.image_object, options)
+        elif args.photo:
+            result = colorize.from_photo(objects, args.photo, options, box=cli_args.box_corners(args.box),
+                                         confirm=args.confirm)
+        else:
+            result = colorize.scene_by_example(objects, args.scene_record, options)
+        if held_before is not None:
+            extra["render_before"] = str(writable.write_whole(
+                before, lambda partial: shutil.copyfile(held_before, partial)))
     if args.save:
         writable.save_blend(args.save)
         extra["saved"] = str(args.save)

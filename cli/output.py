@@ -33,13 +33,13 @@ def _flush_c_stdio() -> None:
 
 
 @contextmanager
-def stdout_to_stderr():
-    """Inside the `with`, whatever anyone writes to stdout (C or Python) goes to stderr."""
+def _stdout_to(fd: int):
+    """Inside the `with`, whatever anyone writes to stdout (C or Python) goes to file descriptor `fd`."""
     sys.stdout.flush()
     sys.stderr.flush()
     _flush_c_stdio()
     saved = os.dup(1)
-    os.dup2(2, 1)
+    os.dup2(fd, 1)
     try:
         yield
     finally:
@@ -47,6 +47,23 @@ def stdout_to_stderr():
         _flush_c_stdio()
         os.dup2(saved, 1)
         os.close(saved)
+
+
+def stdout_to_stderr():
+    """Inside the `with`, whatever anyone writes to stdout (C or Python) goes to stderr."""
+    return _stdout_to(2)
+
+
+@contextmanager
+def stdout_silenced():
+    """Inside the `with`, whatever anyone writes to stdout is dropped (Blender's reports of a step whose
+    failure raises anyway)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        with _stdout_to(devnull):
+            yield
+    finally:
+        os.close(devnull)
 
 
 def keep_stdout_for_results() -> None:

@@ -59,22 +59,19 @@ def check_folder(folder, named: str) -> None:
 
 
 def write_whole(path, write) -> Path:
-    """`write(partial)`, a file of `path`'s name in a fresh hidden folder beside it, then moved over `path`:
-    `path` is the whole new file or what it was, and what Blender prints about the file names it, not a
-    temporary name. On a failure the folder and all in it (Blender's own `partial@` too) are removed and
-    ColorizerError names `path`."""
+    """`write(partial)`, a hidden file beside `path` (in the same folder, so that a .blend's paths relative
+    to its folder stay right), then renamed over `path`: `path` is the whole new file or what it was. On a
+    failure the partial file (and Blender's own `partial@`) is removed and ColorizerError names `path`."""
     target = Path(path).resolve()
-    folder = None
+    partial = target.with_name(f".{target.stem}.partial{os.getpid()}{target.suffix}")
     try:
-        folder = Path(tempfile.mkdtemp(dir=target.parent, prefix=".partial-"))
-        write(folder / target.name)
-        os.replace(folder / target.name, target)
+        write(partial)
+        os.replace(partial, target)
     except (RuntimeError, OSError) as exc:
+        for leftover in (partial, Path(f"{partial}@")):
+            leftover.unlink(missing_ok=True)
         lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
         raise ColorizerError(f"could not write {path}: {lines[-1] if lines else 'the write failed'}") from None
-    finally:
-        if folder is not None:
-            shutil.rmtree(folder, ignore_errors=True)
     return target
 
 
@@ -85,8 +82,11 @@ def save_blend(path) -> Path:
     written last)."""
     import bpy
 
+    from .output import stdout_silenced
+
     def save_and_read_back(partial):
-        bpy.ops.wm.save_as_mainfile(filepath=str(partial), copy=True)
+        with stdout_silenced():  # Blender's "Info: Saved copy as" would name the hidden partial file
+            bpy.ops.wm.save_as_mainfile(filepath=str(partial), copy=True)
         with bpy.data.libraries.load(str(partial)) as _:
             pass
 

@@ -84,10 +84,10 @@ def test_job_list_good_and_bad(first_run):
     assert "no such file" in messages and "missing.blend" in messages
     assert "Traceback" not in proc.stderr
     assert "scenes/min" in proc.stderr and "left" in proc.stderr
-    assert not list(out.glob(".*tmp*")) and not list(out.glob(".partial-*"))
+    assert not list(out.glob(".*tmp*")) and not list(out.glob(".*partial*"))
     # a broken line is named by where it is, not as a scene called None
     assert "jobs.jsonl line 3: failed: " in proc.stderr and " None " not in proc.stderr
-    assert ".tmp" not in proc.stderr and ".partial-" not in proc.stderr  # Blender's "Saved ..." lines name the file
+    assert ".tmp" not in proc.stderr and ".partial" not in proc.stderr  # Blender's "Saved ..." lines name the file
     assert summary_lines(proc) == ["[batch] 6 scheme(s) of 6 job(s): done 4, skipped 0 as already done, failed 2, "
                                    "rendered 0"]
 
@@ -311,8 +311,8 @@ def test_the_readmes_two_batch_commands_leave_the_bedrooms_best_scheme_rendered(
     assert "1 job(s) done before without a render: done again, with the render" in second.stderr
     assert summary_lines(second) == ["[batch] 5 scheme(s) of 4 job(s): done 5 (1 done before without a render), "
                                      "skipped 0 as already done, failed 0, rendered 5"]
-    assert ".tmp" not in second.stderr and ".partial-" not in second.stderr and "fcol-label-views" not in second.stderr
-    assert not list(out.glob(".partial-*"))
+    assert ".tmp" not in second.stderr and ".partial" not in second.stderr and "fcol-label-views" not in second.stderr
+    assert not list(out.glob(".*partial*"))
     third = batch(ROOT / "samples" / "batch" / "jobs.jsonl", "--out", out, "--render", "--json", *SMALL_RENDERS)
     assert third.returncode == 0, third.stderr[-2000:]
     assert summary_lines(third) == ["[batch] 5 scheme(s) of 4 job(s): done 0, skipped 5 as already done, failed 0, "

@@ -11,6 +11,7 @@ import resource
 import subprocess
 import sys
 from contextlib import contextmanager
+from pathlib import Path
 
 import pytest
 
@@ -211,3 +212,37 @@ def test_a_batch_whose_disk_fills_up_leaves_no_partial_scene_and_no_ok_line(tmp_
     assert lines[0]["error"].startswith("could not write ") and "File too large" in lines[0]["error"], lines
     assert "Traceback" not in proc.stderr
     assert sorted(files_state(out)) == ["results.jsonl", "results.jsonl.lock"]  # no .blend, whole or partial
+
+
+def test_a_refused_colorize_writes_no_before_image_either(addon, capfd, tmp_path):
+    render = tmp_path / "sofa.png"
+    code, out, err = _colorize(capfd, "no-such-image-object", "--render", render, "--before",
+                               "--resolution", "16", "16", "--render-samples", "1")
+    assert code == 2 and "no-such-image-object" in err, err
+    assert files_state(tmp_path) == {}  # neither the render nor the "before" rendered ahead of the action
+
+
+def test_a_saved_blend_keeps_its_textures_paths_relative_to_its_own_folder(empty_scene, tmp_path):
+    """The copy is written beside its target and renamed: a path relative to the .blend's folder (`//`)
+    is remapped for the folder it is written in, which must be the one it ends up in."""
+    import bpy
+    import numpy as np
+    from PIL import Image
+
+    from furniture_colorizer.cli import writable
+
+    (tmp_path / "tex").mkdir()
+    texture = tmp_path / "tex" / "t.png"
+    Image.fromarray(np.full((4, 4, 3), 200, np.uint8)).save(texture)
+    image = bpy.data.images.load(str(texture))
+    image.use_fake_user = True
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "scene.blend"))
+    image.filepath = "//tex/t.png"
+    name = image.name
+    (tmp_path / "out").mkdir()
+    saved = writable.save_blend(tmp_path / "out" / "copy.blend")
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["copy.blend"]  # no partial file left
+    bpy.ops.wm.open_mainfile(filepath=str(saved))
+    copied = bpy.data.images[name]
+    assert copied.filepath.startswith("//")
+    assert Path(bpy.path.abspath(copied.filepath)).resolve() == texture
