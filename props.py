@@ -83,7 +83,7 @@ _preset_items_alive = []  # Blender needs the items of a dynamic enum kept alive
 
 
 def _theme_preset_items(self, context):
-    from .bridge import recommend
+    from .core import theme_presets as recommend
 
     items = [("NONE", "Choose a preset", "Pick a preset theme (database/themes/presets.json)")]
     for k, theme in enumerate(recommend.preset_themes()):
@@ -94,7 +94,7 @@ def _theme_preset_items(self, context):
 
 def _theme_preset_update(self, context):
     # Picking a preset sets the five colours (fcol.theme_from_preset does the same, with a report).
-    from .bridge import recommend
+    from .core import theme_presets as recommend
     from .core.errors import ColorizerError
 
     if self.theme_preset not in ("", "NONE"):

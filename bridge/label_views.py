@@ -64,7 +64,8 @@ def label_views(vertices, triangles, tri_role, n_roles: int, views=silhouette.CA
         return _memo[key]
     start = time.perf_counter()
     # Kept on disk too, beside the feature cache (bridge/kept.py): what this Blender rendered of this mesh.
-    disk_key = f"{key}-{n_roles}-{code_digest(sys.modules[__name__])}-{bpy.app.version_string.replace(' ', '_')}"
+    disk_key = (f"{key}-{n_roles}-{code_digest(sys.modules[__name__], silhouette)}-"
+                f"{bpy.app.version_string.replace(' ', '_')}")
     found = kept.store(kept.LABEL_VIEWS).get(disk_key)
     out = found.get("views") if found is not None else None
     read = out is not None and out.dtype == np.int8 and out.shape == (len(views), size, size)

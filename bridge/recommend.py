@@ -51,7 +51,6 @@ from ..core import scheme_model as sm
 from ..core import theme_adapt
 from ..core.errors import ColorizerError, PaletteError
 from ..core.palette import PALETTE_SIZE
-from ..core.theme_presets import PRESETS, preset_theme, preset_themes  # noqa: F401 (read without Blender too)
 from . import colorization, kept
 
 CURRENT = "CURRENT"

@@ -65,11 +65,11 @@ def ensure_uv_layer(obj) -> str:
         how, uvs = found
     else:
         how, uvs = _kept_or_made(digest, mesh, scale, layers)
-        if uvs is None:
-            return how
-        _made[digest] = (how, uvs)
-        while len(_made) > 1 and sum(u.nbytes for _, u in _made.values()) > MADE_BYTES:
+        _made[digest] = (how, uvs)  # a box-mapped mesh too (uvs None): not looked at again per slot
+        while len(_made) > 1 and sum(0 if u is None else u.nbytes for _, u in _made.values()) > MADE_BYTES:
             _made.popitem(last=False)
+    if uvs is None:
+        return how
     active = mesh.uv_layers.active_index if mesh.uv_layers else -1
     render = next((i for i, l in enumerate(mesh.uv_layers) if l.active_render), -1)
     layer = mesh.uv_layers.new(name=UV_LAYER, do_init=False)
@@ -148,7 +148,11 @@ def box_reason(obj) -> str:
     """Why ensure_uv_layer gives the object no FCOL_UV layer (for a box-mapped one)."""
     if len(obj.data.uv_layers) >= MAX_UV_LAYERS:
         return f"it has Blender's maximum of {MAX_UV_LAYERS} UV maps already"
-    return f"{len(obj.data.polygons):,} faces without a usable UV map, too many to unwrap quickly"
+    totals = np.empty(len(obj.data.polygons), dtype=np.int32)
+    obj.data.polygons.foreach_get("loop_total", totals)
+    triangles = _triangle_count(totals)
+    return (f"{triangles:,} triangles without a usable UV map, more than the {UNWRAP_MAX_TRIANGLES:,} "
+            "unwrapped quickly")
 
 
 def _triangle_count(loop_totals) -> int:

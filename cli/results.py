@@ -59,8 +59,10 @@ class ResultsFile:
         return set(self._rendered if rendered else self._ok)
 
     def _adds_nothing(self, record: dict) -> bool:
+        """An "ok" line for a key already done (with its render, or without one when this has none); a failed
+        line always goes in, with its reason."""
         key = record.get("key")
-        return key in self._rendered or (key in self._ok and not _has_render(record))
+        return record.get("status") == "ok" and (key in self._rendered or (key in self._ok and not _has_render(record)))
 
     def _catch_up(self) -> None:
         """Parse what was appended since the last look (only complete lines)."""

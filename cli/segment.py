@@ -226,5 +226,5 @@ def print_text(out: dict) -> None:
 
 
 def main(argv) -> int:
-    """The command: argv is what follows `fcol_segment` on the command line (no Blender needed)."""
+    """The command: argv is what follows `fcol_segment` on the command line (an OBJ needs no Blender)."""
     return run_command(parser().parse_args, run, print_text, argv, quiet_blender=False)

@@ -17,7 +17,7 @@ def theme_colors(value) -> tuple[list, str]:
     text = value.strip()
     if "#" in text or len(text.replace(",", " ").replace(";", " ").split()) > 1:
         return [tuple(float(c) for c in rgb) for rgb in parse_theme(text)], text
-    from ..bridge import recommend
+    from ..core import theme_presets as recommend
 
     try:
         preset = recommend.preset_theme(text)

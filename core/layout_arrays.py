@@ -14,7 +14,7 @@ import hashlib
 
 import numpy as np
 
-from . import materials, part_swatches, theme_adapt
+from . import materials, palette, part_swatches, theme_adapt
 from .array_store import code_digest
 from .palette import PALETTE_SIZE
 
@@ -22,7 +22,7 @@ from .palette import PALETTE_SIZE
 def content_key(image_objects) -> str:
     """Everything theme_adapt.layout reads of these image objects (in order), and the code it runs."""
     digest = hashlib.blake2b(digest_size=16)
-    digest.update(code_digest(theme_adapt, part_swatches, materials).encode())
+    digest.update(code_digest(theme_adapt, part_swatches, materials, palette).encode())
     for o in image_objects:
         digest.update(repr((o.id, [(p.roles, p.material_category) for p in o.parts])).encode())
         digest.update(np.ascontiguousarray(o.palette.colors, dtype=np.float64).tobytes())

@@ -134,7 +134,7 @@ class FCOL_OT_theme_from_preset(bpy.types.Operator):
         try:
             if not ident:
                 raise ColorizerError("No preset theme chosen: pick one in the Recommend Scheme panel")
-            from ..bridge import recommend
+            from ..core import theme_presets as recommend
 
             theme = recommend.preset_theme(ident)
         except ColorizerError as exc:

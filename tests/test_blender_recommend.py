@@ -9,7 +9,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from furniture_colorizer.bridge import colorization, library, materials, recommend, scene_builder, slots  # noqa: E402
-from furniture_colorizer.core import theme_adapt  # noqa: E402
+from furniture_colorizer.core import theme_adapt, theme_presets  # noqa: E402
 from furniture_colorizer.core.palette import parse_hex, srgb_to_lab  # noqa: E402
 from furniture_colorizer.app.colorize import write_plans  # noqa: E402
 from furniture_colorizer.core.errors import ColorizerError  # noqa: E402
@@ -209,17 +209,17 @@ def test_no_categorised_objects_is_refused_and_changes_nothing(empty_scene):
 
 def test_preset_themes(empty_scene):
     settings = bpy.context.scene.fcol
-    presets = recommend.preset_themes()
+    presets = theme_presets.preset_themes()
     assert 90 <= len(presets) <= 110 and len({p["id"] for p in presets}) == len(presets)
     before = settings.theme()
     with pytest.raises(RuntimeError, match="no preset theme 'no-such-theme'"):
         bpy.ops.fcol.theme_from_preset(preset="no-such-theme")
     assert settings.theme() == before
     assert bpy.ops.fcol.theme_from_preset(preset=presets[2]["id"]) == {"FINISHED"}
-    expected = recommend.preset_theme(presets[2]["id"])["rgb"]
+    expected = theme_presets.preset_theme(presets[2]["id"])["rgb"]
     assert np.allclose(settings.theme(), expected, atol=1e-6)
     settings.theme_preset = presets[5]["id"]  # the dropdown sets the colours too
-    assert np.allclose(settings.theme(), recommend.preset_theme(presets[5]["id"])["rgb"], atol=1e-6)
+    assert np.allclose(settings.theme(), theme_presets.preset_theme(presets[5]["id"])["rgb"], atol=1e-6)
     assert hasattr(bpy.types, "FCOL_PT_recommend") and bpy.types.FCOL_PT_recommend.bl_parent_id == "FCOL_PT_colorize"
     attribution = (ROOT / "database" / "themes" / "ATTRIBUTION.md").read_text()
     assert "MIT" in attribution and "Jam3" in attribution
