@@ -130,6 +130,9 @@ def extract_palette(
     return Palette(colors, weights)
 
 
+LAB_DECIMALS = 9
+
+
 def srgb_to_lab(rgb: np.ndarray) -> np.ndarray:
     """CIELAB (D65) of sRGB colours in [0, 1]; any leading shape."""
     rgb = np.asarray(rgb, dtype=np.float64)
@@ -147,7 +150,11 @@ def srgb_to_lab(rgb: np.ndarray) -> np.ndarray:
     L = 116 * f[..., 1] - 16
     a = 500 * (f[..., 0] - f[..., 1])
     b = 200 * (f[..., 1] - f[..., 2])
-    return np.stack([L, a, b], axis=-1)
+    # Rounded far below any colour difference that matters, to what every machine computes alike: the
+    # power and cube root (numpy's AVX-512 loops or the C library's) and the product (each BLAS kernel)
+    # differ in their last bits between machines, and equal swatches' distances then tie on one machine
+    # and not on another, so Retexture by Theme chose other swatches there.
+    return np.round(np.stack([L, a, b], axis=-1), LAB_DECIMALS)
 
 
 def to_space(colors: np.ndarray, space: str) -> np.ndarray:
