@@ -62,7 +62,8 @@ def images(path):
 @pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_every_image_a_doc_shows_exists(doc):
     shown = images(doc)
-    assert shown, f"{doc.name} shows no image: the pattern no longer finds them"
+    if doc.name in ("README.md", "evaluation.md"):  # both show pictures: none found means the pattern broke
+        assert shown, f"{doc.name} shows no image: the pattern no longer finds them"
     missing = [src for src in shown if not (doc.parent / src).is_file()]
     assert not missing, f"{doc.name} shows images that do not exist: {missing}"
 

@@ -7,6 +7,7 @@ leaves no partial file and no "ok" result line.
 """
 
 import os
+import re
 import resource
 import subprocess
 import sys
@@ -50,9 +51,15 @@ def _batch(capfd, out_folder, *extra):
     return code, out, err
 
 
+# What Blender 5.2 logs while it imports a model, which can reach a captured stdout after the import's own
+# command has ended (a command run as a process sends all of it to stderr: tests/test_cli_stdout.py).
+BLENDER_LOG = re.compile(r"^(\d\d:\d\d\.\d+\s|OBJ import of '.*' took )")
+
+
 def _refused(code, out, err, *named):
     assert code == 2, err
-    assert out == "" and len(err.splitlines()) == 1 and err.startswith("error: "), err
+    ours = [line for line in out.splitlines() if not BLENDER_LOG.match(line)]
+    assert ours == [] and len(err.splitlines()) == 1 and err.startswith("error: "), (out, err)
     assert all(str(n) in err for n in named), err
 
 
