@@ -17,6 +17,16 @@ The floor spans x in [0, width], y in [0, depth]; walls stand at the back
 (y = depth), left (x = 0) and right (x = width); the camera looks in
 through the open front. Models face -Y (towards the camera) at rotation 0,
 as Sweet Home 3D models do once their Y-up axes are converted.
+
+A home of several rooms (``samples/scenes/apartment/scene.json``) gives
+``"rooms"`` instead, each a room as above with its name and the world
+position of its corner (x = 0, y = 0)::
+
+    {"rooms": [{"name": "Kitchen", "origin": [7.3, 0.0],
+                "room": {"width": 6.0, ...}, "objects": [...]}, ...]}
+
+Each room becomes a collection of that name holding its floor, walls and
+furniture, whose names begin with the room's; one camera looks at the whole.
 """
 
 from __future__ import annotations
@@ -58,6 +68,8 @@ def build_room(description_path) -> list[bpy.types.Object]:
     """
     path = Path(description_path)
     description = load_description(path)
+    if "rooms" in description:
+        return build_rooms(description["rooms"], path.parent)
     width, depth, height = (description["room"][k] for k in ("width", "depth", "height"))
 
     objects = build_surfaces(width, depth, height)
@@ -65,6 +77,37 @@ def build_room(description_path) -> list[bpy.types.Object]:
         objects.append(add_furniture(item, path.parent))
     add_camera(width, depth, height)
     add_lights(width, depth, height)
+    # Refresh matrix_world, which callers (and tests) read right after building.
+    bpy.context.view_layer.update()
+    return objects
+
+
+def build_rooms(rooms: list, base_dir: Path) -> list[bpy.types.Object]:
+    """Every room of a home, each in its own collection, moved to its origin; a camera over them all."""
+    scene = bpy.context.scene
+    objects = []
+    for room in rooms:
+        collection = bpy.data.collections.new(room["name"])
+        scene.collection.children.link(collection)
+        size = room["room"]
+        surfaces = build_surfaces(size["width"], size["depth"], size["height"])
+        for obj in surfaces:
+            obj.name = f"{room['name']} {obj.name}"  # "Kitchen Floor", "Kitchen Wall Back"
+        own = surfaces + [add_furniture(item, base_dir) for item in room["objects"]]
+        x, y = room["origin"]
+        for obj in own:
+            obj.location = (obj.location.x + x, obj.location.y + y, obj.location.z)
+            for owner in list(obj.users_collection):
+                owner.objects.unlink(obj)
+            collection.objects.link(obj)
+        objects += own
+    low = np.min([r["origin"] for r in rooms], axis=0)
+    high = np.max([np.add(r["origin"], (r["room"]["width"], r["room"]["depth"])) for r in rooms], axis=0)
+    height = max(r["room"]["height"] for r in rooms)
+    add_camera(*(high - low), height)
+    scene.camera.location.x += low[0]
+    scene.camera.location.y += low[1]
+    add_lights(*(high - low), height)
     # Refresh matrix_world, which callers (and tests) read right after building.
     bpy.context.view_layer.update()
     return objects
@@ -83,6 +126,28 @@ def load_description(path: Path) -> dict:
     if not isinstance(description, dict):
         raise ValueError(f"room description {path} must be a JSON object")
 
+    if "rooms" in description:
+        rooms = description["rooms"]
+        if not isinstance(rooms, list) or not rooms:
+            raise ValueError(f"{path}: 'rooms' must be a non-empty list")
+        names = set()
+        for index, room in enumerate(rooms):
+            where = f"{path}: rooms[{index}]"
+            if not isinstance(room, dict) or not isinstance(room.get("name"), str) or not room["name"]:
+                raise ValueError(f"{where} must be an object with a non-empty 'name'")
+            if room["name"] in names:
+                raise ValueError(f"{where}: a second room named {room['name']!r}")
+            names.add(room["name"])
+            if not _is_vector(room.get("origin"), 2):
+                raise ValueError(f"{where}: 'origin' must be [x, y] in metres")
+            _check_room(room, path, where)
+        return description
+    _check_room(description, path, str(path))
+    return description
+
+
+def _check_room(description: dict, path: Path, where: str) -> None:
+    """One room's size and furniture, its models found beside `path`."""
     room = description.get("room")
     if not isinstance(room, dict):
         raise ValueError(f"{path}: missing 'room' with width, depth and height")

@@ -152,3 +152,49 @@ def test_a_tiny_render_of_a_scene_shows_something(tmp_path):
     pixels = np.asarray(Image.open(out).convert("L"), dtype=float)
     assert pixels.shape == (48, 64)
     assert pixels.std() > 10, "the render is (nearly) one flat colour"
+
+
+# --- the apartment: six rooms of the same models -------------------------------------------------------
+
+APARTMENT = SCENES / "apartment" / "scene.json"
+
+
+def test_the_apartment_builds_six_rooms_of_about_150_objects_from_the_shipped_models():
+    data = json.loads(APARTMENT.read_text(encoding="utf-8"))
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    objects = scene_builder.build_room(APARTMENT)
+    rooms = {room["name"]: room for room in data["rooms"]}
+    assert sorted(rooms) == ["Bedroom 1", "Bedroom 2", "Hall", "Kitchen", "Living room", "Office"]
+    assert 140 <= len(objects) <= 160
+    assert len(objects) == sum(len(r["objects"]) + 4 for r in data["rooms"])
+    for room in data["rooms"]:
+        for item in room["objects"]:
+            assert model_folder(item) in MODELS, f"{item['name']}: a model no sample room ships"
+    by_room = {}
+    for obj in objects:
+        (collection,) = obj.users_collection
+        by_room.setdefault(collection.name, []).append(obj)
+    assert sorted(by_room) == sorted(rooms)
+    for name, members in by_room.items():
+        room, (x0, y0) = rooms[name]["room"], rooms[name]["origin"]
+        surfaces = sorted(o["fcol_category"] for o in members if roles.category(o["fcol_category"]).surface)
+        assert surfaces == ["floor", "wall", "wall", "wall"], name
+        spans = {}
+        for obj in (o for o in members if not roles.category(o["fcol_category"]).surface):
+            xy = footprint(obj) - (x0, y0)
+            assert xy[:, 0].min() >= -TOLERANCE and xy[:, 0].max() <= room["width"] + TOLERANCE, obj.name
+            assert xy[:, 1].min() >= -TOLERANCE and xy[:, 1].max() <= room["depth"] + TOLERANCE, obj.name
+            spans[obj.name] = (xy, *z_range(obj))
+        names = sorted(spans)
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                (xa, la, ha), (xb, lb, hb) = spans[a], spans[b]
+                if not (ha <= lb + TOLERANCE or hb <= la + TOLERANCE):
+                    assert separated(xa, xb), f"{a} and {b} overlap"
+    # The repeated models the apartment is for: six dining chairs of one model, two nightstands per bedroom.
+    kitchen = rooms["Kitchen"]["objects"]
+    dining = [model_folder(i) for i in kitchen if i["name"].startswith("Kitchen Dining chair")]
+    assert len(dining) == 6 and len(set(dining)) == 1
+    for bedroom in ("Bedroom 1", "Bedroom 2"):
+        stands = [model_folder(i) for i in rooms[bedroom]["objects"] if i["category"] == "nightstand"]
+        assert len(stands) == 2 and len(set(stands)) == 1

@@ -3,7 +3,9 @@
     .venv/bin/python -m dev.build.sample_scenes [--render DIR] [--no-count]
 
 Writes ``samples/scenes/<type>/scene.json`` for the paper's five scene types
-(living room, bedroom, dining room, office, meeting room), in the format
+(living room, bedroom, dining room, office, meeting room), and
+``samples/scenes/apartment/scene.json``, six rooms of those models (about
+150 objects, for scale), in the format
 ``bridge/scene_builder.build_room`` reads, and copies the models they use into
 ``samples/scenes/models/<folder>/`` (OBJ, MTL and the textures the MTL names,
 byte for byte). Scenes share one copy of each model and refer to it as
@@ -245,6 +247,11 @@ class Layout:
         hx = half_extents(self.size(folder), -90)[0]
         return self.put(name, category, folder, self.width - hx - GAP, y, z, -90)
 
+    def front(self, name, category, folder, x, z=0.0):
+        """Along the open front, facing back into the room (a sideboard across from the sofa)."""
+        hy = half_extents(self.size(folder), 180)[1]
+        return self.put(name, category, folder, x, hy + GAP, z, 180)
+
     def on(self, name, category, folder, under: dict, along=0.0):
         """Standing on top of another item (a lamp on a nightstand or desk).
 
@@ -388,6 +395,171 @@ def meeting_room(models) -> Layout:
     return room
 
 
+# --- the apartment: six rooms side by side, the models of the rooms above ----------------------
+
+def row(room: Layout, wall: str, name: str, category: str, folder: str, first: float, count: int,
+        number: int = 1) -> list:
+    """`count` of one model side by side along a wall from `first` (their first centre), GAP apart,
+    named "<name> <number>", "<name> <number + 1>", ..."""
+    place = {"back": room.back, "front": room.front, "left": room.left, "right": room.right}[wall]
+    size = room.size(folder)
+    step = size[0] + GAP
+    return [place(f"{name} {number + k}", category, folder, first + k * step) for k in range(count)]
+
+
+def apartment_living(models) -> Layout:
+    room = Layout(models, 7.0, 5.6, 2.6)
+    mid_y = 2.8
+    room.left("TV stand", "tv_stand", "televisionCabinet", mid_y)
+    for k, y in enumerate((1.0, 4.6)):
+        room.left(f"Shelves {k + 1}", "bookcase", "shelves", y)
+    sofa = room.right("Sofa", "sofa", "sofa2", mid_y)
+    reach = half_extents(room.size("sofa2"), -90)[1] + GAP + half_extents(room.size("bedsideTable2"), -90)[1]
+    for k, side in enumerate((-1, 1)):
+        table = room.right(f"Side table {k + 1}", "side_table", "bedsideTable2", mid_y + side * reach)
+        room.on(f"Lamp {k + 1}", "lamp", "desklamp", table)
+    # Two seating groups, each a rug with a coffee table on it and a ceiling lamp above.
+    sofa_front = sofa["x"] - half_extents(room.size("sofa2"), -90)[0]
+    for k, x in enumerate((2.0, sofa_front - 0.55 - 0.5)):
+        room.put(f"Rug {k + 1}", "rug", "tatami", x, mid_y)
+        room.put(f"Coffee table {k + 1}", "coffee_table", "ammoBox", x, mid_y, z=room.size("tatami")[2], rotation=90)
+        room.hanging(f"Ceiling lamp {k + 1}", "lamp", "lamp2", x, mid_y)
+    # Armchairs round the first group: two facing the TV, two at its ends facing each other.
+    for k, y in enumerate((2.0, 3.6)):
+        room.put(f"Armchair {k + 1}", "armchair", "armchair2", 3.0, y, rotation=-90)
+    for k, (y, turn) in enumerate(((1.2, 0), (4.4, 180)), start=3):
+        room.put(f"Armchair {k}", "armchair", "armchair2", 1.0, y, rotation=turn)
+    row(room, "back", "Bookcase", "bookcase", "bookcase", 1.0, 3)
+    row(room, "back", "Bookcase", "bookcase", "bookcase", 4.8, 2, number=4)
+    sideboards = row(room, "front", "Sideboard", "cabinet", "drawersCabinet", 2.6, 3)
+    for k, sideboard in enumerate(sideboards, start=3):
+        room.on(f"Lamp {k}", "lamp", "desklamp", sideboard)
+    row(room, "front", "Shelves", "bookcase", "shelves", 5.0, 2, number=3)
+    return room
+
+
+def apartment_kitchen(models) -> Layout:
+    room = Layout(models, 6.0, 5.0, 2.7)
+    centre = (3.0, 2.4)
+    room.put("Dining table", "dining_table", "table", *centre)
+    reach = room.size("table")[1] / 2 + GAP + room.size("osakaChair")[1] / 2
+    for k, dx in enumerate((-0.7, 0.0, 0.7)):
+        room.put(f"Dining chair {k + 1}", "chair", "osakaChair", centre[0] + dx, centre[1] + reach)
+        room.put(f"Dining chair {k + 4}", "chair", "osakaChair", centre[0] + dx, centre[1] - reach, rotation=180)
+    for k, dx in enumerate((-0.6, 0.6)):
+        room.hanging(f"Ceiling lamp {k + 1}", "lamp", "lamp2", centre[0] + dx, centre[1])
+    row(room, "back", "Wall cupboard", "cabinet", "cupboard", 1.0, 4)
+    row(room, "back", "Counter", "cabinet", "drawersCabinet", 5.0, 1)
+    counters = row(room, "left", "Counter", "cabinet", "drawersCabinet", 1.0, 3, number=2)
+    for k, counter in enumerate(counters[::2], start=1):
+        room.on(f"Counter lamp {k}", "lamp", "desklamp", counter)
+    for k, y in enumerate((0.9, 2.0), start=1):
+        room.put(f"Stool {k}", "chair", "plasticChair", 1.15, y, rotation=-90)
+    room.left("Shelves 1", "bookcase", "shelves", 3.4)
+    row(room, "right", "Shelves", "bookcase", "shelves", 1.0, 2, number=2)
+    row(room, "front", "Pantry", "cabinet", "cupboard", 2.0, 3)
+    return room
+
+
+def apartment_bedroom(models, width: float, depth: float, with_desk: bool) -> Layout:
+    room = Layout(models, width, depth, 2.6)
+    bed = room.back("Bed", "bed", "bed3", width / 2)
+    bed_hx = half_extents(room.size("bed3"), 0)[0]
+    stand_hx = half_extents(room.size("bedsideTable2"), 0)[0]
+    for side, name in ((-1, "Nightstand left"), (1, "Nightstand right")):
+        stand = room.back(name, "nightstand", "bedsideTable2", bed["x"] + side * (bed_hx + GAP * 2 + stand_hx))
+        room.on(name.replace("Nightstand", "Lamp"), "lamp", "desklamp", stand)
+    wardrobe_hy = half_extents(room.size("wardrobeWithSlidingDoors"), 90)[1]
+    room.left("Wardrobe", "wardrobe", "wardrobeWithSlidingDoors", room.depth - wardrobe_hy - GAP)
+    bed_front = bed["y"] - half_extents(room.size("bed3"), 0)[1]
+    room.put("Rug", "rug", "tatami", bed["x"], bed_front - 0.1 - half_extents(room.size("tatami"), 90)[1],
+             rotation=90)
+    room.hanging("Ceiling lamp", "lamp", "lamp2", bed["x"], bed_front - 0.6)
+    if with_desk:
+        desk = room.right("Desk", "desk", "desk", 1.0)
+        desk_hx = half_extents(room.size("desk"), -90)[0]
+        room.put("Desk chair", "armchair", "armchair", desk["x"] - desk_hx - GAP - room.size("armchair")[1] / 2,
+                 desk["y"], rotation=90)
+        room.on("Desk lamp", "lamp", "desklamp", desk, along=0.5)
+    else:
+        room.right("Cupboard", "cabinet", "cupboard", 1.5)
+        room.right("Chest of drawers", "cabinet", "drawersCabinet", 2.6)
+        room.left("Bookcase", "bookcase", "bookcase", 1.2)
+        room.put("Armchair", "armchair", "armchair2", 1.2, 0.55)
+        chests = row(room, "front", "Low chest", "cabinet", "drawersCabinet", 2.5, 2)
+        room.on("Chest lamp", "lamp", "desklamp", chests[1])
+    if with_desk:
+        row(room, "front", "Bookcase", "bookcase", "bookcase", 1.0, 2)
+    return room
+
+
+def apartment_office(models) -> Layout:
+    room = Layout(models, 5.5, 4.5, 2.7)
+    chair = room.size("armchair")
+    desks = [room.left("Desk 1", "desk", "desk", 2.0)]
+    room.put("Office chair 1", "armchair", "armchair",
+             desks[0]["x"] + half_extents(room.size("desk"), 90)[0] + GAP + chair[1] / 2, desks[0]["y"] - 0.15,
+             rotation=-90)
+    desk_hy = half_extents(room.size("desk"), 0)[1]
+    for k, x in enumerate((2.0, 3.6), start=2):
+        desk = room.back(f"Desk {k}", "desk", "desk", x)
+        desks.append(desk)
+        room.put(f"Office chair {k}", "armchair", "armchair", x - 0.15, desk["y"] - desk_hy - GAP - chair[1] / 2,
+                 rotation=180)
+    for k, desk in enumerate(desks, start=1):
+        room.on(f"Desk lamp {k}", "lamp", "desklamp", desk, along=0.5)
+    row(room, "right", "Bookcase", "bookcase", "bookcase", 1.0, 3)
+    row(room, "back", "Filing cabinet", "cabinet", "drawersCabinet", 4.85, 1)
+    room.left("Shelves 1", "bookcase", "shelves", 3.6)
+    row(room, "front", "Cabinet", "cabinet", "drawersCabinet", 1.6, 3)
+    room.front("Shelves 2", "bookcase", "shelves", 4.2)
+    for k, x in enumerate((1.8, 3.8), start=1):
+        room.hanging(f"Ceiling lamp {k}", "lamp", "lamp2", x, 2.0)
+    return room
+
+
+def apartment_hall(models) -> Layout:
+    room = Layout(models, 7.0, 2.4, 2.6)
+    row(room, "back", "Cupboard", "cabinet", "cupboard", 1.0, 2)
+    row(room, "back", "Shelves", "bookcase", "shelves", 3.3, 2)
+    for k, x in enumerate((5.2, 5.8), start=1):
+        table = room.back(f"Console {k}", "side_table", "bedsideTable2", x)
+        room.on(f"Lamp {k}", "lamp", "desklamp", table)
+    room.left("Chest of drawers", "cabinet", "drawersCabinet", 1.0)
+    for k, x in enumerate((2.0, 4.5), start=1):
+        room.put(f"Runner {k}", "rug", "tatami", x, 0.8, rotation=90)
+    room.right("Armchair", "armchair", "armchair2", 1.2)
+    for k, x in enumerate((1.5, 3.5, 5.5), start=1):
+        room.hanging(f"Ceiling lamp {k}", "lamp", "lamp2", x, 1.2)
+    return room
+
+
+# (title, corner of the room in the apartment (m), layout): two rows of rooms, 0.2 m of wall between.
+APARTMENT = (
+    ("Living room", (0.0, 0.0), apartment_living),
+    ("Kitchen", (7.2, 0.0), apartment_kitchen),
+    ("Hall", (13.4, 0.0), apartment_hall),
+    ("Bedroom 1", (0.0, 5.8), lambda models: apartment_bedroom(models, 5.0, 4.5, with_desk=False)),
+    ("Bedroom 2", (5.2, 5.8), lambda models: apartment_bedroom(models, 4.5, 4.2, with_desk=True)),
+    ("Office", (9.9, 5.8), apartment_office),
+)
+
+
+def apartment(models) -> tuple[dict, list]:
+    """The apartment's description (build_room's "rooms") and its checked Layouts."""
+    rooms, layouts = [], []
+    for title, origin, layout in APARTMENT:
+        room = layout(models)
+        check_layout(room)
+        layouts.append(room)
+        described = room.description(title, "apartment")
+        for item in described["objects"]:
+            item["name"] = f"{title} {item['name']}"
+        rooms.append({"name": title, "origin": list(origin), "room": described["room"],
+                      "objects": described["objects"]})
+    return {"name": "Sample apartment", "scene_type": "apartment", "rooms": rooms}, layouts
+
+
 SCENES = {
     "living_room": ("Sample living room", living_room),
     "bedroom": ("Sample bedroom", bedroom),
@@ -489,7 +661,7 @@ def folder_bytes(path: Path) -> int:
 
 # --- counting in Blender ----------------------------------------------------------------
 
-def count_scene(scene_json: Path) -> dict:
+def count_scene(scene_json: Path, surfaces: int = SURFACES) -> dict:
     """Build one scene with build_room in an empty file; objects and components per object."""
     import bpy
     from furniture_colorizer.bridge import mesh, scene_builder
@@ -502,7 +674,7 @@ def count_scene(scene_json: Path) -> dict:
         per_object.append({"name": obj.name, "category": obj[scene_builder.CATEGORY_KEY],
                            "components": int(labels.max()) + 1 if len(labels) else 0,
                            "faces": len(obj.data.polygons)})
-    return {"objects": len(objects), "furniture": len(objects) - SURFACES,
+    return {"objects": len(objects), "furniture": len(objects) - surfaces,
             "components": sum(o["components"] for o in per_object), "per_object": per_object}
 
 
@@ -526,7 +698,8 @@ def render_scene(scene_json: Path, out_png: Path) -> None:
     render.render_still(out_png, resolution=(320, 240), samples=8)
 
 
-def readme(counts: dict, descriptions: dict, models: dict, total_bytes: int, file_face_counts: dict) -> str:
+def readme(counts: dict, descriptions: dict, models: dict, total_bytes: int, file_face_counts: dict,
+           home: dict, home_count: dict) -> str:
     lines = [
         "# Sample scenes",
         "",
@@ -564,6 +737,14 @@ def readme(counts: dict, descriptions: dict, models: dict, total_bytes: int, fil
         paper = ", ".join(f"{o} / {c}" for o, c in PAPER[scene_type])
         lines.append(f"| `{scene_type}` | {count['objects']} ({count['furniture']} + 4) | {count['components']} | "
                      f"{paper} | {room['width']:g} x {room['depth']:g} x {room['height']:g} | {furniture} |")
+    rooms = ", ".join(f"{r['name'].lower()} ({len(r['objects'])})" for r in home["rooms"])
+    lines += [
+        "",
+        f"`apartment`: {home_count['objects']} objects ({home_count['furniture']} furniture + a floor and three walls "
+        f"in each of {len(home['rooms'])} rooms), {home_count['components']} components, the same models as the "
+        f"rooms above, repeated: {rooms}. Its `scene.json` gives `rooms`, each with its corner in the apartment;",
+        "`build_room` puts each room in a collection of its name.",
+    ]
     components, faces = {}, {}
     for scene_type in SCENE_TYPES:
         built = counts[scene_type]["per_object"][SURFACES:]
@@ -585,6 +766,8 @@ def readme(counts: dict, descriptions: dict, models: dict, total_bytes: int, fil
         model = models[folder]
         used_in = [t for t in SCENE_TYPES
                    if any(Path(i["model"]).parent.name == folder for i in descriptions[t]["objects"])]
+        if any(Path(i["model"]).parent.name == folder for r in home["rooms"] for i in r["objects"]):
+            used_in.append("apartment")
         twice = file_face_counts[folder] - faces[folder]
         lines.append(f"| `{folder}` | {model['catalog_name']} | {components[folder]} | {faces[folder]} | {twice} | "
                      f"{', '.join(used_in)} |")
@@ -663,6 +846,12 @@ def main(argv=None) -> int:
             scenes_of.setdefault(item["folder"], [])
             if scene_type not in scenes_of[item["folder"]]:
                 scenes_of[item["folder"]].append(scene_type)
+    home, _ = apartment(models)
+    for item in (item for room in home["rooms"] for item in room["objects"]):
+        if Path(item["model"]).parent.name not in used:
+            raise ValueError(f"the apartment's {item['name']} needs a model no sample room ships")
+        if "apartment" not in scenes_of[Path(item["model"]).parent.name]:
+            scenes_of[Path(item["model"]).parent.name].append("apartment")
     unused = set(FOLDERS) - used
     if unused:
         raise ValueError(f"models listed but not used: {sorted(unused)}")
@@ -670,6 +859,7 @@ def main(argv=None) -> int:
     copy_models(models, used)
     for scene_type, description in descriptions.items():
         write_if_changed(OUT / scene_type / "scene.json", dump_json(description))
+    write_if_changed(OUT / "apartment" / "scene.json", dump_json(home))
     write_if_changed(OUT / "models.json", dump_json(manifest(models, used)))
     update_attribution(attribution_section(models, used, scenes_of))
 
@@ -685,10 +875,13 @@ def main(argv=None) -> int:
         if not (OBJECT_RANGE[0] <= c["objects"] <= OBJECT_RANGE[1]
                 and COMPONENT_RANGE[0] <= c["components"] <= COMPONENT_RANGE[1]):
             bad.append(scene_type)
+    home_count = count_scene(OUT / "apartment" / "scene.json", surfaces=SURFACES * len(home["rooms"]))
+    print(f"{'apartment':14s} {home_count['objects']:8d} {home_count['furniture']:10d} "
+          f"{home_count['components']:11d}")
     print(f"models: {len(used)}, {total / 1e6:.2f} MB; samples/scenes: {folder_bytes(OUT) / 1e6:.2f} MB")
     file_face_counts = {f: file_faces(models[f]["_dir"] / models[f]["obj"]) for f in used}
     write_if_changed(OUT / "README.md", readme(counts, descriptions, {f: models[f] for f in used}, total,
-                                               file_face_counts))
+                                               file_face_counts, home, home_count))
     if bad:
         print(f"outside the paper's ranges: {', '.join(bad)}", file=sys.stderr)
         return 1
