@@ -147,6 +147,7 @@ def finish(job: Job) -> Result:
     timings["write"] = time.perf_counter() - write_start
     data = {"samples": samples, "applied": 0, "sweeps": found["sweeps"], "stopped": found["stopped"],
             "cancelled": cancelled, "locked": found["locked"], "nodes": [n.name for n in job.nodes],
+            "matched": found["matched"],
             "theme_strength": best["theme_strength"],
             "surfaces": sorted({obj.name for p in surface_plans for obj, _ in p.slots})}
     return Result("recommend", "Recommended a scheme: " + summary, list(reports), notices, timings, reports, data)

@@ -32,12 +32,19 @@ plan_sample hands the adapted image objects to colorization.plan_object.
 A photo image object's parts have no roles, so no material, until they are
 matched to a mesh's roles: every state, ranking and write sees them matched
 on the node's own mesh first (resolved_states, colorization.resolve_parts).
+Copies of one model in one room (the dining chairs, a bedroom's two
+nightstands) take one image object: matching_groups finds them, and the
+sampler sees each group as one node (core/mrf.contract), so they always
+match. Copies in two rooms are free to differ; a locked copy keeps its lock.
+The pair terms E_S join objects of one room only (room_of): a home of
+several rooms is one MRF, one theme, without terms across its walls.
 Strength 0 is the paper's pure retrieval. Walls and floors are no nodes; plan_surfaces gives their slots a
 theme colour by lightness, as Retexture by Theme does, mixed by the strength.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import time
@@ -55,6 +62,7 @@ from ..core.theme_presets import PRESETS, preset_theme, preset_themes  # noqa: F
 from . import colorization, kept
 
 CURRENT = "CURRENT"
+ROOM_KEY = "fcol_room"  # set by scene_builder.build_rooms on every object of a home's room
 # Bounds of one recommendation: the sampler stops on its own when the best
 # energy is stable (core/mrf.PATIENCE sweeps), else at these caps.
 MAX_SWEEPS = 400
@@ -215,6 +223,7 @@ class SceneProblem:
     areas: tuple = ()     # per node, the object's surface area (room_weights)
     library: object = None  # the texture library whose gamuts bound the natural parts (adapter_of)
     resolved: tuple = ()  # per node, {image object id: that photo image object resolved on the node's mesh}
+    matched: tuple = ()   # groups of node indices that take one image object (matching_groups)
 
     def state_object(self, i: int, ident: str):
         """Node i's image object `ident` as it colours the node's mesh (resolve_parts: a photo's parts matched)."""
@@ -272,14 +281,20 @@ class SceneProblem:
 
         sp, nodes = self.scheme, self.nodes
         # Every node has one state when all are locked: the sampler returns that configuration ("fixed").
-        result = mrf.sample(sp.problem, seed=seed, top_k=top_k, max_sweeps=max(1, max_sweeps), progress=tick,
-                            progress_every=1)
+        # Copies that must match are one node of the sampled problem (mrf.contract).
+        contracted = mrf.contract(sp.problem, self.matched) if self.matched else None
+        result = mrf.sample(sp.problem if contracted is None else contracted.problem, seed=seed, top_k=top_k,
+                            max_sweeps=max(1, max_sweeps), progress=tick, progress_every=1)
+        configs, energies = result.configs, result.energies
+        if contracted is not None:
+            configs = contracted.expand(configs)
+            energies = sp.problem.energies(configs)
         samples = []
         theme = [list(c) for c in self.theme]
         locked_names = sorted(nodes[i].name for i in self.locks)
         room = self.theme_strength > 0 and self.db is not None and self.model is not None
-        room_terms = self.room_terms(result.configs) if room else None
-        for n, (config, energy) in enumerate(zip(result.configs, result.energies)):
+        room_terms = self.room_terms(configs) if room else None
+        for n, (config, energy) in enumerate(zip(configs, energies)):
             terms = sp.terms(config)
             if room:
                 # E_S stays the MRF's: its independent edges count the states' own adapted E_D.
@@ -298,7 +313,8 @@ class SceneProblem:
         locked = {nodes[i].name: (CURRENT if not isinstance(v, str) else v) for i, v in self.locks.items()}
         return {"samples": samples, "stopped": stopped, "sweeps": int(result.sweeps),
                 "distinct": int(result.distinct), "seconds": time.perf_counter() - start, "locked": locked,
-                "all_locked": len(locked) == len(nodes)}
+                "all_locked": len(locked) == len(nodes),
+                "matched": [[nodes[i].name for i in group] for group in self.matched]}
 
 
 def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: float = sm.BETA,
@@ -358,13 +374,47 @@ def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: 
     try:
         sp = sm.build_problem(model, db, [n.category for n in nodes], theme_rgb, beta=beta,
                               gamma=theme_adapt.theme_gamma(gamma, strength),
-                              locks=core_locks, theme_palettes=theme_palettes)
+                              locks=core_locks, theme_palettes=theme_palettes,
+                              rooms=[room_of((objects or {}).get(n.name)) for n in nodes])
     except sm.SchemeModelError as exc:
         raise ColorizerError(f"Cannot build the scheme problem: {exc}") from None
     areas = room_weights(nodes, objects) if strength > 0 else ()
     return SceneProblem(tuple(nodes), sp, core_locks, tuple(tuple(float(v) for v in c) for c in theme_rgb),
                         strength, db if strength > 0 else None, model if strength > 0 else None, areas, library,
-                        tuple(resolved))
+                        tuple(resolved), matching_groups(nodes, objects, core_locks))
+
+
+def room_of(obj) -> str:
+    """The room of a home the object stands in: its ROOM_KEY property (build_room sets it for each room
+    of a home); "" without one, so a scene of one room is one room whatever its collections."""
+    room = obj.get(ROOM_KEY) if obj is not None else None
+    return room if isinstance(room, str) else ""
+
+
+def matching_groups(nodes, objects, locked=()) -> tuple:
+    """Groups of node indices that take one image object: copies of one model in one room, none locked.
+
+    A room is room_of's; a model is the category and the mesh's vertices (its
+    copies, imported again or duplicated, have the same ones in their own space).
+    Six dining chairs then always match, as one chair; the chairs of two rooms
+    may differ. A locked copy keeps its lock and leaves its group.
+    """
+    groups = {}
+    for i, node in enumerate(nodes):
+        obj = (objects or {}).get(node.name)
+        if obj is None or i in locked:
+            continue
+        groups.setdefault((node.category, room_of(obj), mesh_shape(obj.data)), []).append(i)
+    return tuple(tuple(group) for group in groups.values() if len(group) > 1)
+
+
+def mesh_shape(mesh) -> tuple:
+    """(vertices, faces, digest of the vertex positions to 0.1 mm): equal for the copies of one model."""
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
+    mesh.vertices.foreach_get("co", co)
+    # + 0.0: a -0.0 rounded is 0.0, so the copies hash alike
+    digest = hashlib.blake2b((np.round(co, 4) + 0.0).tobytes(), digest_size=16).hexdigest()
+    return len(mesh.vertices), len(mesh.polygons), digest
 
 
 def resolved_states(obj, category, image_objects) -> list:

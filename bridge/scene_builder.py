@@ -26,7 +26,8 @@ position of its corner (x = 0, y = 0)::
                 "room": {"width": 6.0, ...}, "objects": [...]}, ...]}
 
 Each room becomes a collection of that name holding its floor, walls and
-furniture, whose names begin with the room's; one camera looks at the whole.
+furniture, whose names begin with the room's and which carry the room's name
+as ``obj["fcol_room"]``; one camera looks at the whole.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ FURNITURE_CATEGORIES = (
     "nightstand", "cabinet", "wardrobe", "bookcase", "tv_stand", "lamp", "curtain", "rug",
 )
 CATEGORY_KEY = "fcol_category"
+ROOM_KEY = "fcol_room"  # the room of a home an object stands in (bridge/recommend.room_of reads it)
 UV_MAP_NAME = "UVMap"  # the name the OBJ importer gives its UV map, so joined pieces share one
 
 # A catalog size that differs from the OBJ by less than this is just rounding.
@@ -96,6 +98,7 @@ def build_rooms(rooms: list, base_dir: Path) -> list[bpy.types.Object]:
         own = surfaces + [add_furniture(item, base_dir) for item in room["objects"]]
         x, y = room["origin"]
         for obj in own:
+            obj[ROOM_KEY] = room["name"]
             obj.location = (obj.location.x + x, obj.location.y + y, obj.location.z)
             for owner in list(obj.users_collection):
                 owner.objects.unlink(obj)

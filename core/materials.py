@@ -7,6 +7,7 @@ are Principled BSDF inputs.
 
 from __future__ import annotations
 
+import functools
 import json
 import re
 from dataclasses import dataclass, field, replace
@@ -98,12 +99,15 @@ def name_words(text: str) -> tuple:
     return tuple(_strip_accents(w) for w in _words(text))
 
 
+@functools.lru_cache(maxsize=4096)
 def guess_from_names(*names: str) -> str | None:
     """The category whose keywords the names mention, or None.
 
     Earlier names win over later ones, so pass the most specific first (a
     texture file name before a material name before an object name); within
     one name the longest keyword wins, so 'wallpaper' beats 'wall'.
+    Remembered by the names: a room's copies of one model ask the same
+    names once per part, and the vocabulary is fixed when the module loads.
     """
     for text in names:
         if not text:

@@ -439,3 +439,76 @@ def enumerate_exact(problem: Problem, *, top_k: int = 10, locks: dict | None = N
     idx = np.stack(np.unravel_index(top, shape), axis=1)
     configs = np.stack([keep[i][idx[:, i]] for i in range(n)], axis=1)
     return Result(configs, flat[top], 0, total, "exact")
+
+
+@dataclass(frozen=True)
+class Contracted:
+    """A problem whose groups of nodes take one state each (core.mrf.contract): the copies of one model
+    in one room, which must match. Its node k stands for the original nodes members[k]."""
+    problem: Problem
+    members: tuple   # per contracted node, the original nodes (ascending) it stands for
+    n_original: int
+
+    def expand(self, configs) -> np.ndarray:
+        """Configurations (M, k) of the contracted problem as the original's (M, n): every member its group's state."""
+        configs = np.asarray(configs, dtype=np.intp)
+        out = np.empty((len(configs), self.n_original), dtype=np.intp)
+        for k, members in enumerate(self.members):
+            out[:, members] = configs[:, k:k + 1]
+        return out
+
+    def contract_locks(self, locks: dict | None) -> dict:
+        """Locks {original node: state} of the contracted problem: a locked node must be a group of its own."""
+        node_of = {i: k for k, members in enumerate(self.members) for i in members}
+        out = {}
+        for node, state in (locks or {}).items():
+            if len(self.members[node_of[int(node)]]) > 1:
+                raise MRFError(f"node {node} is locked but tied to others: lock the whole group or none")
+            out[node_of[int(node)]] = state
+        return out
+
+
+def contract(problem: Problem, groups: Sequence) -> Contracted:
+    """The problem with each group's nodes joined into one node, all of them at one state.
+
+    E of the contracted configuration is E of the original one with every
+    member at its group's state: the members' unary rows add up, an edge
+    inside a group adds its diagonal to the unary row, and the edges from the
+    members to one other node add up into one matrix. Edges between two
+    nodes left alone keep their matrix object, so the sampler still gathers
+    the shared ones together. The problem's ties (move proposals) carry over
+    to the contracted nodes.
+    """
+    n = problem.n_nodes
+    node_of = list(range(n))
+    joined = []
+    for group in groups:
+        group = sorted({int(g) for g in group})
+        if any(not 0 <= g < n for g in group) or len({int(problem.sizes[g]) for g in group}) > 1:
+            raise MRFError(f"contracted nodes {group} are not nodes with one number of states")
+        if any(g in other for other in joined for g in group):
+            raise MRFError(f"node groups overlap: {group}")
+        if len(group) > 1:
+            joined.append(group)
+    for group in joined:
+        for g in group:
+            node_of[g] = group[0]
+    heads = sorted(set(node_of))
+    index = {head: k for k, head in enumerate(heads)}
+    members = tuple(tuple(i for i in range(n) if node_of[i] == head) for head in heads)
+    unary = [np.sum([problem.unary[i] for i in m], axis=0) for m in members]
+    pairs = {}
+    for i, j, w in problem.edges:
+        a, b = index[node_of[i]], index[node_of[j]]
+        if a == b:
+            unary[a] = unary[a] + np.diagonal(w)
+            continue
+        pairs.setdefault((min(a, b), max(a, b)), []).append((a, b, w))
+    edges = []
+    for (a, b), found in pairs.items():
+        if len(found) == 1:
+            edges.append(found[0])  # as it was, the same object: shared matrices stay shared
+        else:
+            edges.append((a, b, np.sum([w if i < j else w.T for i, j, w in found], axis=0)))
+    ties = [{index[node_of[g]] for g in group} for group in problem.ties]
+    return Contracted(Problem(unary, edges, [sorted(t) for t in ties if len(t) > 1]), members, n)

@@ -577,7 +577,7 @@ def _palettes_of(db, ids) -> tuple[np.ndarray, np.ndarray]:
 
 
 def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float = BETA, gamma: float = GAMMA,
-                  locks: dict | None = None, states=None, theme_palettes=None) -> SchemeProblem:
+                  locks: dict | None = None, states=None, theme_palettes=None, rooms=None) -> SchemeProblem:
     """The MRF of a scene of the given categories (one node each), for a user theme (5, 3) sRGB or None.
 
     locks {node: image object id | (5, 3) sRGB palette}: the node keeps that
@@ -591,6 +591,9 @@ def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float
     sampler prefers states that stay natural once adapted, not states that
     were natural before. E_S keeps the stored ones (its matrices are shared
     by every theme; per theme they would cost more than the whole sampling).
+    rooms: per node the room it stands in (None: one room). E_S joins only
+    nodes of one room: it is learned from photos of single rooms, and a home
+    of several then costs in proportion to its objects, not their square.
     """
     categories = list(categories)
     if not categories:
@@ -598,6 +601,8 @@ def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float
     for name, value in (("beta", beta), ("gamma", gamma)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
             raise SchemeModelError(f"{name} must be a finite number >= 0, not {value!r}")
+    if rooms is not None and len(rooms) != len(categories):
+        raise SchemeModelError(f"rooms are given for {len(rooms)} nodes, the scene has {len(categories)}")
     if states is not None and len(states) != len(categories):
         raise SchemeModelError(f"states are given for {len(states)} nodes, the scene has {len(categories)}")
     locks = dict(locks or {})
@@ -680,6 +685,8 @@ def build_problem(model: SchemeModel, db, categories, theme=None, *, beta: float
         for j in range(i + 1, n):
             if pair_key(categories[i], categories[j]) not in model.pairs:
                 continue  # never seen together: no edge (paper, section 5.2)
+            if rooms is not None and rooms[i] != rooms[j]:
+                continue  # in two rooms: E_S was never learned across a wall
             w = model.cached(("E_S", keys[i], keys[j]),
                              lambda i=i, j=j: model.pair_energy(categories[i], labs[i], categories[j], labs[j]))
             pair_terms.append((i, j, w))

@@ -167,3 +167,28 @@ def test_the_sampler_stops_on_the_exact_best_energy_not_its_running_sums():
     # The stop is the configurations' best energy, exact: no better one turns up by sampling much longer.
     longer = mrf.sample(problem, seed=0, patience=300)
     assert longer.best_energy >= result.best_energy - 1e-9
+
+
+def test_a_contracted_problem_is_the_original_with_each_group_at_one_state():
+    problem = _random_problem(11, nodes=7, states=5, density=0.8)
+    groups = [[1, 4, 5], [2, 6]]
+    small = mrf.contract(problem, groups)
+    assert small.members == ((0,), (1, 4, 5), (2, 6), (3,))
+    rng = np.random.default_rng(3)
+    configs = rng.integers(5, size=(40, 4))
+    full = small.expand(configs)
+    assert np.all(full[:, 4] == full[:, 1]) and np.all(full[:, 6] == full[:, 2])
+    np.testing.assert_allclose(small.problem.energies(configs), problem.energies(full), rtol=1e-12, atol=1e-12)
+    # Its optimum is the original's best configuration among those whose groups match.
+    every = mrf.enumerate_exact(problem, top_k=5 ** 7).configs
+    matching = every[(every[:, 4] == every[:, 1]) & (every[:, 5] == every[:, 1]) & (every[:, 6] == every[:, 2])]
+    exact = mrf.enumerate_exact(small.problem, top_k=1)
+    np.testing.assert_array_equal(small.expand(exact.configs)[0], matching[0])
+    got = mrf.sample(small.problem, seed=0, top_k=1)
+    assert got.best_energy == pytest.approx(exact.best_energy)
+    # Locks name original nodes; a tied node cannot be locked alone.
+    assert small.contract_locks({3: 2}) == {3: 2}
+    with pytest.raises(ColorizerError, match="tied"):
+        small.contract_locks({4: 0})
+    with pytest.raises(ColorizerError, match="overlap"):
+        mrf.contract(problem, [[1, 2], [2, 3]])
