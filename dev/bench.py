@@ -2,6 +2,7 @@
 
     .venv/bin/python -m dev.bench [--out reports/bench.json] [--repeats 30] [--only palette,segment]
     .venv/bin/python -m dev.bench --cold [--runs 5]     (cold.*: dev/bench_cold.py)
+    .venv/bin/python -m dev.bench --scale               (scale.*, apartment.*: dev/bench_scale.py)
 
 palette_512_ms: median time of one palette of a 512x512 region of a real room
 photo (COCO), the shipped extraction (K-means K=50 over a seeded pixel sample).
@@ -434,6 +435,7 @@ def main(argv=None):
     parser.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ", ".join(BENCHES))
     parser.add_argument("--cold", action="store_true", help="only the cold start, in fresh processes")
     parser.add_argument("--runs", type=int, default=5, help="fresh processes per --cold measurement (at least 5)")
+    parser.add_argument("--scale", action="store_true", help="only how Recommend grows, 10-300 objects, fresh processes")
     args = parser.parse_args(argv)
     out = Path(args.out)
     report = json.loads(out.read_text()) if out.is_file() else {}
@@ -442,7 +444,11 @@ def main(argv=None):
         from dev.bench_cold import bench_cold
 
         results.update(bench_cold(args.runs))
-    for name in [] if args.cold else args.only.split(","):
+    if args.scale:
+        from dev.bench_scale import bench_scale
+
+        results.update(bench_scale())
+    for name in [] if args.cold or args.scale else args.only.split(","):
         results.update(BENCHES[name](args.repeats))
     report.update(results)
     files.write_json(out, report, indent=2, sort_keys=True)
