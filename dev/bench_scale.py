@@ -25,7 +25,10 @@ settings and seed 0: the exact optimum (core.mrf.enumerate_exact) where the
 problem has at most mrf.EXACT_LIMIT configurations, else the best energy of a
 run 10 times longer (patience and sweeps x10, the same seed: it continues the
 same chain, so it can only be better). optimum_gap is the shipped best energy
-minus that reference (0: reached it).
+minus that reference (0: reached it). No size's whole problem is small enough
+to enumerate; where at most a few nodes are sampled (the smallest size), the same problem on
+RESTRICTED_STATES seeded states per node (restricted) is enumerated as
+dev/eval/recommend's optimality cases are, and the sampler checked against its exact optimum.
 
 exponent: the slope of log(seconds) over log(objects), least squares.
 The disk caches (features, layouts, segmentations) are filled once by an
@@ -55,6 +58,7 @@ COPY_STEP = 12.0   # metres along y between copies of the apartment (it is 10.3 
 WARM_RUNS = 3
 THEMES = ("ncp-001", "ncp-002", "ncp-003", "ncp-004")
 LONGER = 10        # the reference run: this many times the patience and sweeps
+RESTRICTED_STATES = 10  # states per node of the enumerable sub-problem
 
 
 def scaled_description(objects: int) -> dict:
@@ -149,10 +153,36 @@ def optimality(objects, theme) -> dict:
                                max_sweeps=mrf.MAX_SWEEPS * LONGER)
         kind = f"{LONGER}x longer run"
     gap = shipped.best_energy - reference.best_energy
-    return {"sampled_nodes": problem.n_nodes, "log10_configurations": round(math.log10(configurations), 1),
-            "optimum_reference": kind, "optimum_gap": gap, "shipped_sweeps": shipped.sweeps,
-            "reference_sweeps": reference.sweeps,
-            "reached": bool(gap <= 1e-9 * max(1.0, abs(reference.best_energy)))}
+    out = {"sampled_nodes": problem.n_nodes, "log10_configurations": round(math.log10(configurations), 1),
+           "optimum_reference": kind, "optimum_gap": gap, "shipped_sweeps": shipped.sweeps,
+           "reference_sweeps": reference.sweeps, "reached": _reached(gap, reference.best_energy)}
+    # Where only a few nodes are sampled, the same problem on RESTRICTED_STATES states per node is small
+    # enough to enumerate (as dev/eval/recommend does): the sampler against the exact optimum.
+    small = restricted(problem, RESTRICTED_STATES)
+    if math.prod(int(s) for s in small.sizes) <= mrf.EXACT_LIMIT:
+        exact, got = mrf.enumerate_exact(small, top_k=1), mrf.sample(small, seed=0, top_k=1)
+        out["restricted_exact_gap"] = got.best_energy - exact.best_energy
+        out["restricted_exact_reached"] = _reached(out["restricted_exact_gap"], exact.best_energy)
+    return out
+
+
+def _reached(gap: float, reference: float) -> bool:
+    return bool(gap <= 1e-9 * max(1.0, abs(reference)))
+
+
+def restricted(problem, states: int, seed: int = 0):
+    """The problem on `states` seeded states of each node (all where it has fewer): a sub-problem, the
+    same energies. Nodes with one number of states keep the same ones, so tied nodes stay alike."""
+    from furniture_colorizer.core import mrf
+
+    keep = {}
+    for size in sorted({int(s) for s in problem.sizes}):
+        rng = np.random.default_rng([seed, size])
+        keep[size] = np.sort(rng.choice(size, min(states, size), replace=False))
+    chosen = [keep[int(s)] for s in problem.sizes]
+    unary = [u[k] for u, k in zip(problem.unary, chosen)]
+    edges = [(i, j, w[np.ix_(chosen[i], chosen[j])]) for i, j, w in problem.edges]
+    return mrf.Problem(unary, edges, problem.ties)
 
 
 def child_main(size: str) -> None:
@@ -186,13 +216,19 @@ def bench_scale() -> dict:
         "peak_mb": [r["peak_mb"] for r in rows],
         "optimum_gap": [round(r["optimum_gap"], 6) for r in rows],
         "optimum_reference": [r["optimum_reference"] for r in rows],
+        "optimum_reached": [r["reached"] for r in rows],
+        "sampled_nodes": [r["sampled_nodes"] for r in rows],
+        "log10_configurations": [r["log10_configurations"] for r in rows],
+        "restricted_exact_reached": {str(r["objects"]): r["restricted_exact_reached"] for r in rows
+                                     if "restricted_exact_reached" in r},
         "exponent": round(fitted_exponent([r["objects"] for r in rows], [r["seconds"] for r in rows]), 3),
         "warm_runs": WARM_RUNS,
         "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
     }
     apartment = {"objects": home["objects"], "warm_s": round(home["seconds"], 4), "cold_s": round(home["cold_s"], 4),
                  "peak_mb": home["peak_mb"], "optimum_gap": round(home["optimum_gap"], 6),
-                 "optimum_reference": home["optimum_reference"]}
+                 "optimum_reference": home["optimum_reference"], "optimum_reached": home["reached"],
+                 "log10_configurations": home["log10_configurations"]}
     return {"scale": scale, "apartment": apartment}
 
 
