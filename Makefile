@@ -35,10 +35,12 @@ test-network: setup models
 demo: setup
 	$(DEV).demo --out out/demo.png
 
-# The warm timings, then the cold start in fresh processes (dev/bench_cold.py).
+# The warm timings, then the cold start and the growth to 300 objects in fresh processes
+# (dev/bench_cold.py, dev/bench_scale.py).
 bench: setup models
 	$(DEV).bench --out reports/bench.json
 	$(DEV).bench --cold --runs 7 --out reports/bench.json
+	$(DEV).bench --scale --out reports/bench.json
 
 # Rebuilds the texture library in database/textures from the real swatches.
 sh3d:

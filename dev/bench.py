@@ -312,7 +312,7 @@ def bench_recommend(repeats):
     theme = np.array([[0.15, 0.27, 0.33], [0.16, 0.62, 0.56], [0.91, 0.77, 0.42], [0.96, 0.64, 0.38],
                       [0.91, 0.44, 0.32]])
     warm, first, nodes, states = {}, {}, {}, {}
-    for path in sorted(paths.SCENES.glob("*/scene.json")):
+    for path in paths.sample_rooms():
         scene = path.parent.name
         cats = [o["category"] for o in json.loads(path.read_text())["objects"] if o["category"] in have]
 
@@ -365,7 +365,7 @@ def bench_recommend_write(repeats):
     themes = [scheme.preset_theme(t["id"])["rgb"] for t in scheme.preset_themes()[:6]]
     warm, first, parts, cpu = {}, {}, {}, {}
     runs = max(3, min(repeats, len(themes) - 1))
-    for path in sorted(paths.SCENES.glob("*/scene.json")):
+    for path in paths.sample_rooms():
         scene = path.parent.name
         bpy.ops.wm.read_factory_settings(use_empty=True)
         objects = scene_builder.build_room(path)
@@ -404,7 +404,7 @@ def bench_batch(repeats):
     import subprocess
     import tempfile
 
-    scenes = sorted(str(p) for p in paths.SCENES.glob("*/scene.json"))
+    scenes = [str(p) for p in paths.sample_rooms()]
     rates, peak = {}, 0.0
     for name, extra in (("jobs1", ["--jobs", "1"]), ("jobs2", ["--jobs", "2"]),
                         ("jobs1_render", ["--jobs", "1", "--render"]), ("jobs2_render", ["--jobs", "2", "--render"])):

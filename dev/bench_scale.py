@@ -52,7 +52,7 @@ import numpy as np
 from dev import paths
 from dev.bench_cold import child_environment, last_json, timed_process
 
-APARTMENT = paths.SCENES / "apartment" / "scene.json"
+APARTMENT = paths.SCENES / paths.APARTMENT / "scene.json"
 SIZES = (10, 25, 50, 100, 150, 300)
 COPY_STEP = 12.0   # metres along y between copies of the apartment (it is 10.3 deep)
 WARM_RUNS = 3

@@ -107,7 +107,7 @@ def _pick_scene_and_record():
 
     db = colorization.get_database()
     best = None
-    for path in sorted(paths.SCENES.glob("*/scene.json")):
+    for path in paths.sample_rooms():
         cats = {o["category"] for o in json.loads(path.read_text())["objects"]}
         for record in sorted(db.scene_records.values(), key=lambda r: r.id):
             shared = len({db.image_objects[i].category for i in record.objects} & cats)
@@ -201,7 +201,7 @@ def gallery(out_dir: Path, scenes: list, seed: int = 0) -> int:
     try:
         from furniture_colorizer.bridge import render
 
-        names = scenes or sorted(p.parent.name for p in paths.SCENES.glob("*/scene.json"))
+        names = scenes or [p.parent.name for p in paths.sample_rooms()]
         with tempfile.TemporaryDirectory() as tmp:
             for scene_name in names:
                 for kind, theme in GALLERY_THEMES.items():

@@ -22,3 +22,9 @@ TEST_LIBRARY = ROOT / "tests" / "fixtures" / "library"  # a few of MODELS, commi
 DATABASE = ROOT / "database"
 REPORTS = ROOT / "reports"
 SCENES = ROOT / "samples" / "scenes"
+APARTMENT = "apartment"  # SCENES/apartment: a home of six rooms, for scale (dev/bench_scale.py)
+
+
+def sample_rooms() -> list:
+    """The sample rooms' scene.json files (SCENES/<type>/scene.json), the apartment left out."""
+    return [p for p in sorted(SCENES.glob("*/scene.json")) if p.parent.name != APARTMENT]
