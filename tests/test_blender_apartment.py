@@ -94,3 +94,24 @@ def test_locks_hold_across_the_apartment_and_the_other_copies_still_match(apartm
     free = [n for n in result.data["nodes"] if n not in locked]
     assert any(best["choice"][n] != first.data["samples"][0]["choice"][n] for n in free)
     assert all(apartment[n].fcol.colorized_by == best["choice"][n] for n in free)
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda rooms: rooms[1].update(name=rooms[0]["name"]), "a second room named"),
+    (lambda rooms: rooms[2].pop("origin"), "'origin' must be"),
+    (lambda rooms: rooms[3].update(objects=[]), "'objects' must be a non-empty list"),
+    (lambda rooms: rooms[0]["room"].update(depth=-1), "room depth must be a positive number"),
+])
+def test_a_bad_home_is_refused_before_the_scene_is_touched(empty_scene, tmp_path, change, message):
+    import json
+
+    data = json.loads(APARTMENT.read_text(encoding="utf-8"))
+    for room in data["rooms"]:
+        for item in room["objects"]:
+            item["model"] = str((APARTMENT.parent / item["model"]).resolve())
+    change(data["rooms"])
+    path = tmp_path / "scene.json"
+    path.write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(ValueError, match=message):
+        scene_builder.build_room(path)
+    assert len(bpy.data.objects) == 0 and len(bpy.data.collections) == 0
