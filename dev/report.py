@@ -358,6 +358,30 @@ def palette_space(r) -> list:
 
 
 COLD_COMMAND = "make bench"  # its second step: python -m dev.bench --cold --runs 7
+SCALE_COMMAND = "python -m dev.bench --scale"  # make bench's third step
+
+
+def bench_scale(b) -> list:
+    """The growth to 300 objects and the sample apartment (dev/bench_scale.py), where the report has them."""
+    s, a = b.get("scale"), b.get("apartment")
+    if not s or not a:
+        return []
+    rows = [[n, nodes, f"{warm:.2f} s", f"{cold:.2f} s", f"{mb:.0f} MB", f"{gap:.3g}"]
+            for n, nodes, warm, cold, mb, gap in zip(s["objects"], s["nodes"], s["seconds"], s["cold_s"],
+                                                     s["peak_mb"], s["optimum_gap"])]
+    return ["", f"How Recommend plus write grows (`{SCALE_COMMAND}`): rooms of the sample apartment, then copies "
+            "of it, each size in a fresh process; warm is the median of "
+            f"{s['warm_runs']}, first the session's first. Growth exponent {s['exponent']:.2f} (log-log least "
+            "squares of warm time over objects). The gap is the sampler's best energy minus that of a run 10 "
+            "times longer (no size can be enumerated whole)."
+            + "".join(f" On 10 seeded states per node the {n}-object problem is enumerated: the sampler "
+                      f"{'reached' if ok else 'missed'} its exact optimum."
+                      for n, ok in s.get("restricted_exact_reached", {}).items()), "",
+            *table(["objects", "MRF nodes", "warm", "first", "peak memory", "gap"], rows),
+            "", f"The sample apartment ({a['objects']} objects, six rooms): {a['warm_s']:.2f} s warm, "
+            f"{a['cold_s']:.2f} s the first time in a session, peak memory {a['peak_mb']:.0f} MB, gap "
+            f"{a['optimum_gap']:.3g}."]
+
 
 
 def bench(r) -> list:
@@ -402,7 +426,8 @@ def bench(r) -> list:
            *table(["triangles", "cold", "cached"], seg),
            "", "Recommend and write a sample scene (the whole action; no render), warm and the first time "
            "in a session:", "",
-           *per_scene({"warm": b["recommend_write_scene_s"], "first": b["recommend_write_scene_first_s"]})])
+           *per_scene({"warm": b["recommend_write_scene_s"], "first": b["recommend_write_scene_first_s"]})]
+        + bench_scale(b))
 
 
 def database(r) -> list:
@@ -474,6 +499,10 @@ def headline(reports: dict) -> str:
         ["the first Recommend after Blender starts, beyond Blender's own start",
          f"{b['cold']['first_recommend_over_blender_start_s']:.2f} s", bench_link],
     ]
+    if "apartment" in b:
+        a = b["apartment"]
+        rows.append([f"recommend and write the sample apartment ({a['objects']} objects), warm (first)",
+                     f"{a['warm_s']:.2f} s ({a['cold_s']:.2f} s)", bench_link])
     return "\n".join([HEADLINE_BEGIN, *table(["what", "figure", "measured by"], rows), HEADLINE_END])
 
 
