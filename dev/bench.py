@@ -435,7 +435,7 @@ def main(argv=None):
     parser.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ", ".join(BENCHES))
     parser.add_argument("--cold", action="store_true", help="only the cold start, in fresh processes")
     parser.add_argument("--runs", type=int, default=5, help="fresh processes per --cold measurement (at least 5)")
-    parser.add_argument("--scale", action="store_true", help="only how Recommend grows, 10-300 objects, fresh processes")
+    parser.add_argument("--scale", action="store_true", help="only how Recommend grows to 300 objects, fresh processes")
     args = parser.parse_args(argv)
     out = Path(args.out)
     report = json.loads(out.read_text()) if out.is_file() else {}
