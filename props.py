@@ -324,6 +324,12 @@ class FCOL_PG_object(bpy.types.PropertyGroup):
         description="Keep this object as it is when recommending a scheme (on its image object if colorized by "
                     "one, else on its current materials); the others are re-optimised around it",
     )
+    match_copies: BoolProperty(
+        name="Match copies",
+        default=True,
+        description="When recommending a scheme, give this object the image object of the other copies of its "
+                    "model in its room (the six chairs of a dining table); off: it is chosen on its own",
+    )
     colorized_by: StringProperty(
         name="Colorized by",
         description="The image object the object's parts follow (empty: not colorized by image)",

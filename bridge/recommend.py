@@ -35,7 +35,8 @@ on the node's own mesh first (resolved_states, colorization.resolve_parts).
 Copies of one model in one room (the dining chairs, a bedroom's two
 nightstands) take one image object: matching_groups finds them, and the
 sampler sees each group as one node (core/mrf.contract), so they always
-match. Copies in two rooms are free to differ; a locked copy keeps its lock.
+match. Copies in two rooms are free to differ; a locked copy keeps its lock,
+and one whose match_copies is off is chosen on its own.
 The pair terms E_S join objects of one room only (room_of): a home of
 several rooms is one MRF, one theme, without terms across its walls.
 Strength 0 is the paper's pure retrieval. Walls and floors are no nodes; plan_surfaces gives their slots a
@@ -397,12 +398,13 @@ def matching_groups(nodes, objects, locked=()) -> tuple:
     A room is room_of's; a model is the category and the mesh's vertices (its
     copies, imported again or duplicated, have the same ones in their own space).
     Six dining chairs then always match, as one chair; the chairs of two rooms
-    may differ. A locked copy keeps its lock and leaves its group.
+    may differ. A locked copy keeps its lock and leaves its group, and so does
+    a copy whose Match copies the user turned off (obj.fcol.match_copies).
     """
     groups = {}
     for i, node in enumerate(nodes):
         obj = (objects or {}).get(node.name)
-        if obj is None or i in locked:
+        if obj is None or i in locked or not obj.fcol.match_copies:
             continue
         groups.setdefault((node.category, room_of(obj), mesh_shape(obj.data)), []).append(i)
     return tuple(tuple(group) for group in groups.values() if len(group) > 1)

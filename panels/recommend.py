@@ -48,6 +48,7 @@ class FCOL_PT_recommend(SidebarTab, bpy.types.Panel):
             if obj.fcol.scheme_lock:
                 on = obj.fcol.colorized_by or "its current materials"
                 layout.label(text=f"Kept on {on}")
+            layout.prop(obj.fcol, "match_copies", text="Match its copies in the room")
 
 
 classes = (FCOL_PT_recommend,)

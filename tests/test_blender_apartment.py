@@ -115,3 +115,13 @@ def test_a_bad_home_is_refused_before_the_scene_is_touched(empty_scene, tmp_path
     with pytest.raises(ValueError, match=message):
         scene_builder.build_room(path)
     assert len(bpy.data.objects) == 0 and len(bpy.data.collections) == 0
+
+
+def test_a_copy_whose_match_copies_is_off_is_chosen_on_its_own(apartment):
+    apartment["Bedroom 1 Nightstand right"].fcol.match_copies = False
+    apartment["Kitchen Dining chair 6"].fcol.match_copies = False
+    job = app_recommend.start([], _theme(THEMES[0]), app.Options(), scene=bpy.context.scene)
+    groups = {tuple(sorted(job.nodes[i].name for i in group)) for group in job.problem.matched}
+    assert tuple(sorted(f"Kitchen Dining chair {k}" for k in range(1, 6))) in groups
+    assert ("Bedroom 2 Nightstand left", "Bedroom 2 Nightstand right") in groups
+    assert not any("Bedroom 1 Nightstand" in name for group in groups for name in group)
