@@ -27,6 +27,10 @@ random spin-glass-like 6 x 10 problems (N(0, 1) unaries, N(0, 1.5^2) pair
 terms, complete graph) 16 replicas with a patience of 30 sweeps reached 100
 of 100 optima, annealing 96-99 in the same time, and on an 18-object scene
 with 4-322 states per node both always found the best known configuration.
+
+contract() joins groups of nodes that must take one state (the copies of
+one model in one room) into one node each, with the same energies; the
+sampler and the enumeration then see fewer nodes.
 """
 
 from __future__ import annotations
@@ -455,16 +459,6 @@ class Contracted:
         out = np.empty((len(configs), self.n_original), dtype=np.intp)
         for k, members in enumerate(self.members):
             out[:, members] = configs[:, k:k + 1]
-        return out
-
-    def contract_locks(self, locks: dict | None) -> dict:
-        """Locks {original node: state} of the contracted problem: a locked node must be a group of its own."""
-        node_of = {i: k for k, members in enumerate(self.members) for i in members}
-        out = {}
-        for node, state in (locks or {}).items():
-            if len(self.members[node_of[int(node)]]) > 1:
-                raise MRFError(f"node {node} is locked but tied to others: lock the whole group or none")
-            out[node_of[int(node)]] = state
         return out
 
 

@@ -186,9 +186,5 @@ def test_a_contracted_problem_is_the_original_with_each_group_at_one_state():
     np.testing.assert_array_equal(small.expand(exact.configs)[0], matching[0])
     got = mrf.sample(small.problem, seed=0, top_k=1)
     assert got.best_energy == pytest.approx(exact.best_energy)
-    # Locks name original nodes; a tied node cannot be locked alone.
-    assert small.contract_locks({3: 2}) == {3: 2}
-    with pytest.raises(ColorizerError, match="tied"):
-        small.contract_locks({4: 0})
     with pytest.raises(ColorizerError, match="overlap"):
         mrf.contract(problem, [[1, 2], [2, 3]])
