@@ -125,3 +125,14 @@ def test_a_copy_whose_match_copies_is_off_is_chosen_on_its_own(apartment):
     assert tuple(sorted(f"Kitchen Dining chair {k}" for k in range(1, 6))) in groups
     assert ("Bedroom 2 Nightstand left", "Bedroom 2 Nightstand right") in groups
     assert not any("Bedroom 1 Nightstand" in name for group in groups for name in group)
+
+
+def test_one_room_alone_is_recommended_and_the_other_rooms_keep_their_materials(apartment):
+    kitchen = [o for o in apartment.values() if o["fcol_room"] == "Kitchen"]
+    others = {name: _slots(o) for name, o in apartment.items() if o["fcol_room"] != "Kitchen"}
+    result = app_recommend.recommend(kitchen, _theme(THEMES[1]), app.Options(), scene=bpy.context.scene)
+    assert set(result.data["nodes"]) == {o.name for o in kitchen if not roles.category(o.fcol.category).surface}
+    assert set(result.data["surfaces"]) == {f"Kitchen {s}" for s in ("Floor", "Wall Back", "Wall Left", "Wall Right")}
+    assert {name: _slots(apartment[name]) for name in others} == others
+    chairs = {result.data["samples"][0]["choice"][f"Kitchen Dining chair {k}"] for k in range(1, 7)}
+    assert len(chairs) == 1
