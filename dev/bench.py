@@ -2,6 +2,7 @@
 
     .venv/bin/python -m dev.bench [--out reports/bench.json] [--repeats 30] [--only palette,segment]
     .venv/bin/python -m dev.bench --cold [--runs 5]     (cold.*: dev/bench_cold.py)
+    .venv/bin/python -m dev.bench --scale               (scale.*, apartment.*: dev/bench_scale.py)
 
 palette_512_ms: median time of one palette of a 512x512 region of a real room
 photo (COCO), the shipped extraction (K-means K=50 over a seeded pixel sample).
@@ -311,7 +312,7 @@ def bench_recommend(repeats):
     theme = np.array([[0.15, 0.27, 0.33], [0.16, 0.62, 0.56], [0.91, 0.77, 0.42], [0.96, 0.64, 0.38],
                       [0.91, 0.44, 0.32]])
     warm, first, nodes, states = {}, {}, {}, {}
-    for path in sorted(paths.SCENES.glob("*/scene.json")):
+    for path in paths.sample_rooms():
         scene = path.parent.name
         cats = [o["category"] for o in json.loads(path.read_text())["objects"] if o["category"] in have]
 
@@ -364,7 +365,7 @@ def bench_recommend_write(repeats):
     themes = [scheme.preset_theme(t["id"])["rgb"] for t in scheme.preset_themes()[:6]]
     warm, first, parts, cpu = {}, {}, {}, {}
     runs = max(3, min(repeats, len(themes) - 1))
-    for path in sorted(paths.SCENES.glob("*/scene.json")):
+    for path in paths.sample_rooms():
         scene = path.parent.name
         bpy.ops.wm.read_factory_settings(use_empty=True)
         objects = scene_builder.build_room(path)
@@ -403,7 +404,7 @@ def bench_batch(repeats):
     import subprocess
     import tempfile
 
-    scenes = sorted(str(p) for p in paths.SCENES.glob("*/scene.json"))
+    scenes = [str(p) for p in paths.sample_rooms()]
     rates, peak = {}, 0.0
     for name, extra in (("jobs1", ["--jobs", "1"]), ("jobs2", ["--jobs", "2"]),
                         ("jobs1_render", ["--jobs", "1", "--render"]), ("jobs2_render", ["--jobs", "2", "--render"])):
@@ -434,6 +435,7 @@ def main(argv=None):
     parser.add_argument("--only", default=",".join(BENCHES), help="comma-separated: " + ", ".join(BENCHES))
     parser.add_argument("--cold", action="store_true", help="only the cold start, in fresh processes")
     parser.add_argument("--runs", type=int, default=5, help="fresh processes per --cold measurement (at least 5)")
+    parser.add_argument("--scale", action="store_true", help="only how Recommend grows to 300 objects, fresh processes")
     args = parser.parse_args(argv)
     out = Path(args.out)
     report = json.loads(out.read_text()) if out.is_file() else {}
@@ -442,7 +444,11 @@ def main(argv=None):
         from dev.bench_cold import bench_cold
 
         results.update(bench_cold(args.runs))
-    for name in [] if args.cold else args.only.split(","):
+    if args.scale:
+        from dev.bench_scale import bench_scale
+
+        results.update(bench_scale())
+    for name in [] if args.cold or args.scale else args.only.split(","):
         results.update(BENCHES[name](args.repeats))
     report.update(results)
     files.write_json(out, report, indent=2, sort_keys=True)
