@@ -359,10 +359,10 @@ def bench_recommend_write(repeats):
     addon.register()
     from furniture_colorizer import app
     from furniture_colorizer.app import recommend as app_recommend
-    from furniture_colorizer.bridge import recommend as scheme
+    from furniture_colorizer.core import theme_presets
     from furniture_colorizer.bridge import scene_builder
 
-    themes = [scheme.preset_theme(t["id"])["rgb"] for t in scheme.preset_themes()[:6]]
+    themes = [theme_presets.preset_theme(t["id"])["rgb"] for t in theme_presets.preset_themes()[:6]]
     warm, first, parts, cpu = {}, {}, {}, {}
     runs = max(3, min(repeats, len(themes) - 1))
     for path in paths.sample_rooms():

@@ -98,13 +98,13 @@ def measure_session() -> dict:
     enable = time.perf_counter() - start
     from furniture_colorizer import app
     from furniture_colorizer.app import recommend
-    from furniture_colorizer.bridge import recommend as scheme
+    from furniture_colorizer.core import theme_presets
     from furniture_colorizer.cli import scene
 
     loaded = scene.load(ROOM)
     out = {"enable_s": enable}
     for key, theme in zip(("first_click_s", "second_recommend_s"), THEMES):
-        rgb = [tuple(c) for c in scheme.preset_theme(theme)["rgb"]]
+        rgb = [tuple(c) for c in theme_presets.preset_theme(theme)["rgb"]]
         start = time.perf_counter()
         result = recommend.recommend(loaded.objects, rgb, app.Options(), scene=bpy.context.scene)
         out[key] = time.perf_counter() - start

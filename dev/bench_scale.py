@@ -103,10 +103,11 @@ def measure(objects: int | None) -> dict:
     addon.register()
     from furniture_colorizer import app
     from furniture_colorizer.app import recommend
-    from furniture_colorizer.bridge import recommend as scheme
+    from furniture_colorizer.core import theme_presets
     from furniture_colorizer.cli import process, scene
 
-    if objects is None:
+    home = objects is None
+    if home:
         loaded = scene.load(APARTMENT)
         objects = len(loaded.objects)
     else:
@@ -118,7 +119,7 @@ def measure(objects: int | None) -> dict:
         raise SystemExit(f"built {len(loaded.objects)} objects, not {objects}")
 
     def once(theme):
-        rgb = [tuple(c) for c in scheme.preset_theme(theme)["rgb"]]
+        rgb = [tuple(c) for c in theme_presets.preset_theme(theme)["rgb"]]
         start = time.perf_counter()
         result = recommend.recommend(loaded.objects, rgb, app.Options(), scene=bpy.context.scene)
         return time.perf_counter() - start, result
@@ -129,7 +130,52 @@ def measure(objects: int | None) -> dict:
            "seconds": statistics.median(warm), "peak_mb": process.peak_rss_mb(),
            "matched_groups": len(result.data["matched"])}
     out.update(optimality(loaded.objects, THEMES[0]))
+    if home:
+        out.update(responsiveness(loaded.objects, THEMES[1]))
     return out
+
+
+def responsiveness(objects, theme) -> dict:
+    """What the panel's Recommend shows at this size (operators/recommend.py runs Job.sample in a thread):
+    the build before sampling starts (the click's own wait), the longest gap between the sampler's
+    progress reports, and how long after Esc (Job.stop, at the sampler's first report) it ends, with the
+    best sample kept and applied."""
+    import threading
+
+    import bpy
+
+    from furniture_colorizer import app
+    from furniture_colorizer.app import recommend
+    from furniture_colorizer.core import theme_presets
+
+    rgb = [tuple(c) for c in theme_presets.preset_theme(theme)["rgb"]]
+
+    def started():
+        clock = time.perf_counter()
+        return recommend.start(objects, rgb, app.Options(), scene=bpy.context.scene), time.perf_counter() - clock
+
+    job, build_s = started()
+    ticks = [time.perf_counter()]
+    job.sample(progress=lambda fraction: ticks.append(time.perf_counter()))
+    ticks.append(time.perf_counter())
+    recommend.finish(job)
+    job, _ = started()
+    asked = []
+
+    def at_first_report(fraction):
+        if not asked:
+            asked.append(time.perf_counter())
+            job.stop()  # what Esc does
+        return None
+
+    thread = threading.Thread(target=job.sample, kwargs={"progress": at_first_report})
+    thread.start()
+    thread.join()
+    ended = time.perf_counter()
+    result = recommend.finish(job)
+    return {"build_s": build_s, "progress_max_gap_s": float(np.max(np.diff(ticks))),
+            "progress_reports": len(ticks) - 2, "cancel_s": ended - asked[0] if asked else None,
+            "cancel_kept_best": bool(result.data["cancelled"]) and bool(result.changed)}
 
 
 def optimality(objects, theme) -> dict:
@@ -138,10 +184,10 @@ def optimality(objects, theme) -> dict:
 
     from furniture_colorizer import app
     from furniture_colorizer.app import recommend
-    from furniture_colorizer.bridge import recommend as scheme
+    from furniture_colorizer.core import theme_presets
     from furniture_colorizer.core import mrf
 
-    rgb = [tuple(c) for c in scheme.preset_theme(theme)["rgb"]]
+    rgb = [tuple(c) for c in theme_presets.preset_theme(theme)["rgb"]]
     job = recommend.start(objects, rgb, app.Options(), scene=bpy.context.scene)
     problem = mrf.contract(job.problem.scheme.problem, job.problem.matched).problem
     configurations = math.prod(int(s) for s in problem.sizes)
@@ -226,6 +272,8 @@ def bench_scale() -> dict:
         "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
     }
     apartment = {"objects": home["objects"], "warm_s": round(home["seconds"], 4), "cold_s": round(home["cold_s"], 4),
+                 **{k: (round(home[k], 4) if isinstance(home[k], float) else home[k])
+                    for k in ("build_s", "progress_max_gap_s", "progress_reports", "cancel_s", "cancel_kept_best")},
                  "peak_mb": home["peak_mb"], "optimum_gap": round(home["optimum_gap"], 6),
                  "optimum_reference": home["optimum_reference"], "optimum_reached": home["reached"],
                  "log10_configurations": home["log10_configurations"]}

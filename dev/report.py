@@ -380,7 +380,17 @@ def bench_scale(b) -> list:
             *table(["objects", "MRF nodes", "warm", "first", "peak memory", "gap"], rows),
             "", f"The sample apartment ({a['objects']} objects, six rooms): {a['warm_s']:.2f} s warm, "
             f"{a['cold_s']:.2f} s the first time in a session, peak memory {a['peak_mb']:.0f} MB, gap "
-            f"{a['optimum_gap']:.3g}."]
+            f"{a['optimum_gap']:.3g}." + responsiveness(a)]
+
+
+def responsiveness(a) -> str:
+    """The panel's Recommend on the apartment: the wait before sampling, progress, Esc."""
+    if "cancel_s" not in a:
+        return ""
+    return (f" In the panel: {a['build_s']:.2f} s to build the scene's MRF before sampling starts, then progress "
+            f"at least every {a['progress_max_gap_s']:.2f} s ({a['progress_reports']} reports), and Esc ends "
+            f"the sampler {a['cancel_s']:.2f} s later with the best sample "
+            f"{'applied' if a['cancel_kept_best'] else 'NOT applied'}.")
 
 
 

@@ -41,3 +41,18 @@ def test_a_restricted_problem_is_the_same_energies_on_fewer_states():
     keep = {s: np.sort(np.random.default_rng([0, s]).choice(s, min(10, s), replace=False)) for s in (30, 12, 5)}
     full = np.array([[keep[30][3], keep[30][7], keep[12][9], keep[5][4]]])
     assert small.energies(config)[0] == pytest.approx(problem.energies(full)[0])
+
+
+@pytest.mark.blender
+def test_esc_during_a_recommendation_keeps_the_best_sample_and_progress_is_reported(addon, empty_scene):
+    """What the bench times on the apartment, on the living room: the sampler reports its progress, and a
+    stop at its first report (the panel's Esc) ends it with its best sample applied."""
+    import bpy  # noqa: F401
+
+    from dev import paths
+    from furniture_colorizer.cli import scene
+
+    loaded = scene.load(paths.SCENES / "living_room" / "scene.json")
+    found = bench_scale.responsiveness(loaded.objects, bench_scale.THEMES[0])
+    assert found["progress_reports"] >= 1 and found["cancel_s"] is not None
+    assert found["cancel_kept_best"]

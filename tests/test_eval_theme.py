@@ -18,10 +18,10 @@ def test_the_tuning_themes_are_no_test_theme_and_have_the_same_kinds():
         assert eval_theme.theme_kind(rgb) == kind and rgb.shape == (5, 3)
         assert len({tuple(np.round(c, 3)) for c in rgb}) == 5
     # None of either set is a shipped preset.
-    from furniture_colorizer.bridge import recommend as scheme
+    from furniture_colorizer.core import theme_presets
 
-    presets = {tuple(np.round(np.asarray(scheme.preset_theme(t["id"])["rgb"]), 3).ravel())
-               for t in scheme.preset_themes()}
+    presets = {tuple(np.round(np.asarray(theme_presets.preset_theme(t["id"])["rgb"]), 3).ravel())
+               for t in theme_presets.preset_themes()}
     for _, _, rgb in test + tuning:
         assert tuple(np.round(rgb, 3).ravel()) not in presets
 
