@@ -83,10 +83,10 @@ _preset_items_alive = []  # Blender needs the items of a dynamic enum kept alive
 
 
 def _theme_preset_items(self, context):
-    from .core import theme_presets as recommend
+    from .core import theme_presets
 
     items = [("NONE", "Choose a preset", "Pick a preset theme (database/themes/presets.json)")]
-    for k, theme in enumerate(recommend.preset_themes()):
+    for k, theme in enumerate(theme_presets.preset_themes()):
         items.append((theme["id"], theme["name"], " ".join(theme["colors"]), k + 1))
     _preset_items_alive[:] = items
     return _preset_items_alive
@@ -94,12 +94,12 @@ def _theme_preset_items(self, context):
 
 def _theme_preset_update(self, context):
     # Picking a preset sets the five colours (fcol.theme_from_preset does the same, with a report).
-    from .core import theme_presets as recommend
+    from .core import theme_presets
     from .core.errors import ColorizerError
 
     if self.theme_preset not in ("", "NONE"):
         try:
-            self.set_theme(recommend.preset_theme(self.theme_preset)["rgb"])
+            self.set_theme(theme_presets.preset_theme(self.theme_preset)["rgb"])
         except ColorizerError:
             pass
 

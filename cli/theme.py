@@ -17,10 +17,10 @@ def theme_colors(value) -> tuple[list, str]:
     text = value.strip()
     if "#" in text or len(text.replace(",", " ").replace(";", " ").split()) > 1:
         return [tuple(float(c) for c in rgb) for rgb in parse_theme(text)], text
-    from ..core import theme_presets as recommend
+    from ..core import theme_presets
 
     try:
-        preset = recommend.preset_theme(text)
+        preset = theme_presets.preset_theme(text)
     except ColorizerError as exc:
         try:  # six hex digits without '#' is a colour, not a preset id
             return [tuple(float(c) for c in rgb) for rgb in parse_theme(text)], text

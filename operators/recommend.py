@@ -134,9 +134,9 @@ class FCOL_OT_theme_from_preset(bpy.types.Operator):
         try:
             if not ident:
                 raise ColorizerError("No preset theme chosen: pick one in the Recommend Scheme panel")
-            from ..core import theme_presets as recommend
+            from ..core import theme_presets
 
-            theme = recommend.preset_theme(ident)
+            theme = theme_presets.preset_theme(ident)
         except ColorizerError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}

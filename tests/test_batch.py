@@ -300,6 +300,7 @@ def test_the_readmes_two_batch_commands_leave_the_bedrooms_best_scheme_rendered(
     out = tmp_path / "batch"
     first = batch(SCENES, "--mode", "recommend", "--theme", "ncp-001", "--out", out)
     assert first.returncode == 0, first.stderr[-2000:]
+    first_keys = len(lines(out))  # every sample scene, the apartment too
     bedroom = next(r for r in lines(out) if r["scene"].endswith("bedroom/scene.json"))
     assert "render" not in bedroom["outputs"]
     second = batch(ROOT / "samples" / "batch" / "jobs.jsonl", "--out", out, "--render", "--jobs", "2", *SMALL_RENDERS,
@@ -321,7 +322,7 @@ def test_the_readmes_two_batch_commands_leave_the_bedrooms_best_scheme_rendered(
     summary = json.loads(third.stdout)
     assert (summary["done"], summary["skipped"], summary["rendered"], summary["scenes_per_min"]) == (0, 5, 0, None)
     keys = [r["key"] for r in lines(out) if r["status"] == "ok"]
-    assert len(keys) == 5 + 5 and keys.count(bedroom["key"]) == 2  # the first run's 5, the second's 5: no more
+    assert len(keys) == first_keys + 5 and keys.count(bedroom["key"]) == 2  # the first run's, the second's 5
 
 
 def test_a_job_lists_box_and_confirm_reach_the_photo_and_bad_ones_fail_their_job(tmp_path):

@@ -10,8 +10,8 @@ bpy = pytest.importorskip("bpy")
 
 from furniture_colorizer import app  # noqa: E402
 from furniture_colorizer.app import recommend as app_recommend  # noqa: E402
-from furniture_colorizer.bridge import recommend as scheme, scene_builder  # noqa: E402
-from furniture_colorizer.core import roles  # noqa: E402
+from furniture_colorizer.bridge import scene_builder  # noqa: E402
+from furniture_colorizer.core import roles, theme_presets  # noqa: E402
 
 pytestmark = pytest.mark.blender
 
@@ -29,7 +29,7 @@ def apartment(empty_scene):
 
 
 def _theme(preset):
-    return [tuple(c) for c in scheme.preset_theme(preset)["rgb"]]
+    return [tuple(c) for c in theme_presets.preset_theme(preset)["rgb"]]
 
 
 def _recommend(theme):
