@@ -139,12 +139,15 @@ class ObjectPlan:
 
 
 def plan_object(obj, category, image_object, *, library, randomize: bool = False, seed: int = 0,
-                space: str = DEFAULT_SPACE, classifiers=None, written=None) -> ObjectPlan:
+                space: str = DEFAULT_SPACE, classifiers=None, written=None, designer_classes: bool = True) -> ObjectPlan:
     """Segment and plan one object; raises ColorizerError and changes nothing in the scene.
 
     `written`: the image object as it is to be written, when that is not `image_object` itself: the
     same image object resolved on this mesh (resolve_parts) and adapted toward a theme, so the same
     parts with other palettes. The segmentation and the photo match are `image_object`'s.
+    `designer_classes`: a part's material class from the model's own materials where they say one
+    (_with_designer_classes); Recommend plans without, since its theme adaptation (core/theme_adapt.py)
+    decided by the image object's classes what of each part may follow the theme.
     """
     check_colorizable(obj, category, image_object)
     unusable = None
@@ -169,7 +172,8 @@ def plan_object(obj, category, image_object, *, library, randomize: bool = False
         component_part = np.array([role_part.get(seg.roles[r], largest) for r in seg.component_role], dtype=np.int64)
     if written is not None:
         resolved = _with_palettes_of(resolved, written)
-    resolved = _with_designer_classes(resolved, seg, component_part)
+    if designer_classes:
+        resolved = _with_designer_classes(resolved, seg, component_part)
     if resolved.id.startswith(USER_PHOTO):
         plans = photo_plans(resolved, library, randomize=randomize, seed=seed, space=space)
     else:

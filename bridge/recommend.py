@@ -540,7 +540,8 @@ def plan_sample(sample, nodes, objects, db, library, settings=None, *, keep=None
             raise ColorizerError(f"The database has no image object {ident!r} any more: recommend again")
         written = adapted.get(node.name, image_object)
         out.append((obj, colorization.plan_object(obj, node.category, image_object, library=library,
-                                                  written=None if written is image_object else written, **options)))
+                                                  written=None if written is image_object else written,
+                                                  designer_classes=False, **options)))
     return out
 
 
