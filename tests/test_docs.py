@@ -34,10 +34,10 @@ def test_the_readme_headline_figures_are_what_the_reports_give(reports):
 def test_a_figure_that_differs_from_its_report_is_caught(reports):
     changed = copy.deepcopy(reports)
     changed["segmentation"]["sources"]["sh3d"]["local+global+context"]["role_accuracy"] = 0.123
-    changed["bench"]["batch_scenes_per_min"]["jobs1"] = 1.5
+    changed["bench"]["cold"]["first_recommend_over_blender_start_s"] = 9.87
     page, readme = report.evaluation(changed), report.readme_with_headline(report.README.read_text(), changed)
     assert "| 0.123 |" in page and page != report.EVALUATION.read_text()
-    assert "| 1.5 |" in readme and readme != report.README.read_text()
+    assert "| 9.87 s |" in readme and readme != report.README.read_text()
 
 
 def test_the_readme_without_its_generated_block_is_refused(reports):

@@ -216,7 +216,8 @@ def test_a_batch_whose_disk_fills_up_leaves_no_partial_scene_and_no_ok_line(tmp_
     assert proc.returncode == 1, proc.stderr[-3000:]
     lines = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
     assert [r["status"] for r in lines] == ["failed"], lines
-    assert lines[0]["error"].startswith("could not write ") and "File too large" in lines[0]["error"], lines
+    # Blender's own reason differs by version (5.0: "File too large"; 4.5: "No such file or directory")
+    assert lines[0]["error"].startswith(f"could not write {out}"), lines
     assert "Traceback" not in proc.stderr
     assert sorted(files_state(out)) == ["results.jsonl", "results.jsonl.lock"]  # no .blend, whole or partial
 
