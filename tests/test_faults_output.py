@@ -53,7 +53,7 @@ def _batch(capfd, out_folder, *extra):
 
 # What Blender 5.2 logs while it imports a model, which can reach a captured stdout after the import's own
 # command has ended (a command run as a process sends all of it to stderr: tests/test_cli_stdout.py).
-BLENDER_LOG = re.compile(r"^(\d\d:\d\d\.\d+\s|OBJ import of '.*' took )")
+BLENDER_LOG = re.compile(r"^(\d\d:\d\d\.\d+\s|OBJ import of '.*' took |[\d.]+ ms$)")  # the last: a line's end
 
 
 def _refused(code, out, err, *named):
