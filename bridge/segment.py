@@ -14,10 +14,12 @@ result.
 import hashlib
 import tempfile
 from collections import OrderedDict
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from ..core import evidence as model_evidence
 from ..core import roles, segmentation, single_piece
 from ..core.face_labels import FaceLabelError
 from . import evidence as bridge_evidence
@@ -148,6 +150,16 @@ def mesh_geometry(mesh) -> _Geometry:
     return _remember(_geometry, key, _Geometry(positions, corners, tri_polygon, triangles), GEOMETRY_CAPACITY)
 
 
+def _with_evidence_of(result, digest: str, evidence):
+    """A remembered segmentation (made with evidence of `digest`) for an object whose materials decide the
+    same (ModelEvidence.decision_digest): a copy's own, with what its materials say (their names, colours)
+    per component where they are not the ones it was made with."""
+    if result.evidence is None or evidence.digest() == digest:
+        return result
+    per_component = model_evidence.component_evidence(evidence, result.tri_component, len(result.component_area))
+    return replace(result, evidence=per_component)
+
+
 def _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers, evidence):
     """segmentation.segment of the mesh with the file's materials (`evidence`), or what an earlier session
     got of the same mesh and materials by classifier sets of the same files (kept on disk beside the
@@ -157,7 +169,7 @@ def _kept_or_segmented(geometry, scale, category, parts, classifiers, face_class
     key = None
     if None not in contents and category in roles.BY_NAME:
         key = kept.segmentation_key(geometry.digest, scale, category, parts, *contents,
-                                    "" if evidence is None else evidence.digest())
+                                    "" if evidence is None else evidence.decision_digest())
         found = kept.store(kept.SEGMENTATIONS).get(key)
         result = (kept.segmentation_of(found, roles.category(category).roles, parts, evidence)
                   if found is not None else None)
@@ -204,13 +216,13 @@ def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[se
     classifiers = classifiers if classifiers is not None else get_classifiers()
     face_classifiers = get_face_classifiers()
     evidence = bridge_evidence.object_evidence(obj, geometry.tri_polygon)
-    key = (geometry.digest, scale.tobytes(), evidence.digest(), category,
+    key = (geometry.digest, scale.tobytes(), evidence.decision_digest(), category,
            None if parts is None else tuple(tuple(p) for p in parts), id(classifiers), id(face_classifiers))
     found = _segmentations.get(key)
     # The classifier sets are kept in the entry, so their ids cannot be another set's.
     if found is not None and found[0] is classifiers and found[1] is face_classifiers:
         _segmentations.move_to_end(key)
-        return found[2], found[3]
+        return _with_evidence_of(found[2], found[4], evidence), found[3]
     result = _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers, evidence)
     polygon_component = np.zeros(len(obj.data.polygons), dtype=np.int64)
     polygon_component[geometry.tri_polygon] = result.tri_component
@@ -218,5 +230,6 @@ def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[se
                   result.component_role, result.component_part, result.confidence, result.glass):
         if isinstance(array, np.ndarray):
             array.setflags(write=False)
-    _remember(_segmentations, key, (classifiers, face_classifiers, result, polygon_component), SEGMENT_CAPACITY)
+    _remember(_segmentations, key, (classifiers, face_classifiers, result, polygon_component, evidence.digest()),
+              SEGMENT_CAPACITY)
     return result, polygon_component

@@ -152,6 +152,15 @@ class ModelEvidence:
     def says_something(self) -> bool:
         return any(m.says_something for m in self.materials)
 
+    def decision_digest(self) -> str:
+        """Identifies what of the evidence decides a segmentation (whether it says anything, each material's
+        class and transparency, which triangles have it): copies of one model whose materials differ only
+        by name ("Fabric.001", "Fabric.002") are one segmentation."""
+        h = hashlib.blake2b(digest_size=16)
+        h.update(repr([self.says_something, *((m.material_class, m.transparent) for m in self.materials)]).encode())
+        h.update(np.ascontiguousarray(self.tri_material, dtype=np.int64).tobytes())
+        return h.hexdigest()
+
     def digest(self) -> str:
         """Identifies the evidence (for caches of segmentations)."""
         h = hashlib.blake2b(digest_size=16)

@@ -129,3 +129,23 @@ def test_meshes_of_one_geometry_share_a_segmentation(room):
     b = segment.segment_object(twin, "sofa", parts=parts)
     assert b[0] is a[0]
     assert np.array_equal(b[1], _segment_afresh(twin, "sofa", parts)[1])
+
+
+def test_copies_whose_materials_differ_only_by_name_are_segmented_once(empty_scene, monkeypatch):
+    """The meeting room's chairs: one mesh, materials named per copy. One segmentation serves them all,
+    each with its own materials' names in what the evidence says."""
+    objects = scene_builder.build_room(ROOM.parents[2] / "samples" / "scenes" / "meeting_room" / "scene.json")
+    chairs = [o for o in objects if o.get("fcol_category") == "chair"][:3]
+    digests = {evidence.object_evidence(c, segment.mesh_geometry(c.data).tri_polygon).digest() for c in chairs}
+    assert len(digests) == 3  # the copies' materials do differ, by name
+    segment.clear_caches()
+    made = []
+    real = segment._kept_or_segmented
+    monkeypatch.setattr(segment, "_kept_or_segmented", lambda *a: made.append(a) or real(*a))
+    results = [segment.segment_object(c, "chair")[0] for c in chairs]
+    assert len(made) == 1
+    for chair, result in zip(chairs, results):
+        assert np.array_equal(result.role_scores, results[0].role_scores)
+        if result.evidence is not None:
+            names = {s.material.name for s in chair.material_slots if s.material}
+            assert set(result.evidence.names) <= names, (chair.name, result.evidence.names)
