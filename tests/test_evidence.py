@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dev import paths
 from furniture_colorizer.core import evidence as ev
 from furniture_colorizer.core import materials
 from furniture_colorizer.core import obj as objreader
@@ -22,7 +23,7 @@ SH3D = ROOT / ".cache" / "sh3d" / "catalogs"
 GLASS_TABLE = SH3D / "Scopia" / "scopia" / "metal_glass_table" / "metal_glass_table.obj"  # glass d 0.2
 FABRICS = (SH3D / "BlendSwap-CC-0" / "blendswap-cc-0" / "couch2" / "Fabric_011_COLOR.jpg",
            SH3D / "BlendSwap-CC-0" / "blendswap-cc-0" / "chairWithCushion" / "Denim_001_COLOR.jpg")
-KENNEY = Path("/work/shared/data/models/kenney_furniture_kit")
+KENNEY = paths.DATA / "models" / "kenney_furniture_kit"
 KENNEY_GLASS_TABLE = KENNEY / "tableGlass.glb"  # glass.013: alpha 0.5
 CLASSIFIERS = ROOT / "database" / "segmentation"
 
@@ -91,7 +92,7 @@ def test_an_obj_with_its_mtl_gives_names_transparency_colour_and_textures():
 @pytest.mark.parametrize("path, kind", [
     (SAMPLES / "oakTable" / "oak.jpg", "grain"), (SAMPLES / "bookcase" / "wood11.jpg", "grain"),
     (SAMPLES / "drawersCabinet" / "american_oak.jpg", "grain"), (SAMPLES / "drawersCabinet" / "marble_14.jpg", "weave"),
-    *[pytest.param(p, "weave", marks=pytest.mark.skipif(not p.is_file(), reason="no Sweet Home 3D (make sh3d)"))
+    *[pytest.param(p, "weave", marks=pytest.mark.library)  # the Sweet Home 3D textures, from `make models`
       for p in FABRICS],
 ])
 def test_real_wood_textures_read_as_grain_fabrics_as_weave(path, kind):
@@ -211,7 +212,7 @@ def test_segment_an_obj_with_its_mtl_prints_the_glass_it_read(addon, capfd):
     assert "role glass from the material" in by_role["glass"]["evidence"]
 
 
-@pytest.mark.skipif(not GLASS_TABLE.is_file(), reason="no Sweet Home 3D (make sh3d)")
+@pytest.mark.library  # a Sweet Home 3D model, from `make models`
 def test_segment_a_real_glass_table_obj(addon, capfd):
     code, out, err = segment_cli(capfd, GLASS_TABLE, "--category", "dining_table", "--json")
     assert code == 0, err
