@@ -318,17 +318,24 @@ def living_room(models) -> Layout:
     return room
 
 
-def bedroom(models) -> Layout:
-    room = Layout(models, 5.0, 4.0, 2.6)
-    bed = room.back("Bed", "bed", "bed3", 2.7)
+def bed_stands_and_wardrobe(room, bed_x: float) -> dict:
+    """A bed against the back wall at `bed_x`, a nightstand with a lamp on each side, and the wardrobe on
+    the left wall towards the back; the bed's item."""
+    bed = room.back("Bed", "bed", "bed3", bed_x)
     bed_hx = half_extents(room.size("bed3"), 0)[0]
     stand_hx = half_extents(room.size("bedsideTable2"), 0)[0]
     for side, name in ((-1, "Nightstand left"), (1, "Nightstand right")):
         stand = room.back(name, "nightstand", "bedsideTable2", bed["x"] + side * (bed_hx + GAP * 2 + stand_hx))
         room.on(name.replace("Nightstand", "Lamp"), "lamp", "desklamp", stand)
-    # The wardrobe on the left wall and the cupboard on the right, both towards the back.
     wardrobe_hy = half_extents(room.size("wardrobeWithSlidingDoors"), 90)[1]
     room.left("Wardrobe", "wardrobe", "wardrobeWithSlidingDoors", room.depth - wardrobe_hy - GAP)
+    return bed
+
+
+def bedroom(models) -> Layout:
+    room = Layout(models, 5.0, 4.0, 2.6)
+    bed = bed_stands_and_wardrobe(room, 2.7)
+    # The cupboard on the right wall, towards the back.
     room.right("Cabinet", "cabinet", "cupboard", 3.2)
     # The mat at the foot of the bed, across it.
     bed_front = bed["y"] - half_extents(room.size("bed3"), 0)[1]
@@ -463,14 +470,7 @@ def apartment_kitchen(models) -> Layout:
 
 def apartment_bedroom(models, width: float, depth: float, with_desk: bool) -> Layout:
     room = Layout(models, width, depth, 2.6)
-    bed = room.back("Bed", "bed", "bed3", width / 2)
-    bed_hx = half_extents(room.size("bed3"), 0)[0]
-    stand_hx = half_extents(room.size("bedsideTable2"), 0)[0]
-    for side, name in ((-1, "Nightstand left"), (1, "Nightstand right")):
-        stand = room.back(name, "nightstand", "bedsideTable2", bed["x"] + side * (bed_hx + GAP * 2 + stand_hx))
-        room.on(name.replace("Nightstand", "Lamp"), "lamp", "desklamp", stand)
-    wardrobe_hy = half_extents(room.size("wardrobeWithSlidingDoors"), 90)[1]
-    room.left("Wardrobe", "wardrobe", "wardrobeWithSlidingDoors", room.depth - wardrobe_hy - GAP)
+    bed = bed_stands_and_wardrobe(room, width / 2)
     bed_front = bed["y"] - half_extents(room.size("bed3"), 0)[1]
     room.put("Rug", "rug", "tatami", bed["x"], bed_front - 0.1 - half_extents(room.size("tatami"), 90)[1],
              rotation=90)
