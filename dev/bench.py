@@ -14,6 +14,10 @@ model of the library (the one nearest 2,000 and 20,000 triangles; 200,000 is
 the largest models side by side) with the shipped classifiers: cold extracts
 the features, cached finds them by the mesh's hash. Beside them, the exact
 cost the sampling avoids: the local features of every face of the 20k model.
+
+segment_evidence_20000_cold_s: `fcol_segment --json` of a real textured
+Sweet Home 3D OBJ of about 20,000 faces, in process: the OBJ, its MTL and
+its textures read as evidence, then segmented with no feature cache.
 """
 
 import json
@@ -142,6 +146,24 @@ def bench_segment(repeats):
         "segment_every_face_vs_cold_20000": round(exact / cold["20000"], 2),
         **single,
     }
+
+
+EVIDENCE_MODEL = Path("catalogs/Scopia/scopia/beige_sofa_2seats/beige_sofa_2seats.obj")  # 19,186 faces, 7 materials
+
+
+def bench_segment_evidence(repeats):
+    from furniture_colorizer.cli import segment as segment_command
+
+    model = paths.SH3D / EVIDENCE_MODEL
+    args = segment_command.parser().parse_args([str(model), "--category", "sofa", "--json"])
+    runs, out = [], None
+    for _ in range(3):
+        start = time.perf_counter()
+        out = segment_command.run(args)
+        runs.append(time.perf_counter() - start)
+    return {"segment_evidence_20000_cold_s": round(statistics.median(runs), 4),
+            "segment_evidence_20000_faces": len(out["faces"]),
+            "segment_evidence_20000_used": out["evidence"]["used"]}
 
 
 def _single_piece(vertices, triangles, classifiers) -> dict:
@@ -425,7 +447,7 @@ def bench_batch(repeats):
 
 BENCHES = {"palette": bench_palette, "segment": bench_segment, "colorize": bench_colorize,
            "recommend": bench_recommend, "recommend_write": bench_recommend_write, "batch": bench_batch,
-           "colorize_500k": bench_colorize_500k}
+           "colorize_500k": bench_colorize_500k, "segment_evidence": bench_segment_evidence}
 
 
 def main(argv=None):
