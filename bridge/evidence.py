@@ -4,7 +4,9 @@ Per material slot: its name, the Principled BSDF's base colour, alpha,
 transmission and metallic, and the image texture that feeds the base colour
 (its palette and kind, from its pixels). An object the colorizer has written
 to is read from the materials it had before (the recorded originals), so its
-own swatches are never taken for the designer's.
+own swatches are never taken for the designer's; and a slot that wears one of
+the colorizer's materials all the same (objects colorized earlier, then joined
+into one that was not) says nothing, as an empty slot.
 """
 
 import numpy as np
@@ -12,7 +14,7 @@ import numpy as np
 from ..core import evidence as core_evidence
 from ..core.errors import PaletteError
 from ..core.recolour import linear_to_srgb
-from .materials import ORIGINAL_INDEX_ATTRIBUTE, node_tree
+from .materials import MATERIAL_KEY, ORIGINAL_INDEX_ATTRIBUTE, node_tree
 
 # Texture evidence per image, by what identifies its pixels: reading and clustering them costs ~50 ms.
 _textures: dict = {}
@@ -31,9 +33,15 @@ def _designer_materials(obj) -> tuple[list, np.ndarray]:
     else:
         mesh.polygons.foreach_get("material_index", indices)
         slots = [slot.material for slot in obj.material_slots]
+    slots = [None if _ours(m) else m for m in slots]
     if not slots:
         slots = [None]
     return slots, np.clip(indices, 0, len(slots) - 1)
+
+
+def _ours(material) -> bool:
+    """Whether the colorizer made the material (a swatch, its box-mapped variant or a flat colour)."""
+    return material is not None and MATERIAL_KEY in material
 
 
 def _principled(material):

@@ -360,6 +360,28 @@ def test_a_blender_object_is_read_from_the_designers_materials_even_once_coloriz
     assert after.digest() == before.digest()
 
 
+def test_the_colorizers_materials_joined_into_an_object_are_no_evidence(empty_scene):
+    """A sofa colorized, then joined into the armchair (never colorized): the sofa's swatch materials are now
+    the armchair's slots, yet they are not the designer's."""
+    import bpy
+
+    from furniture_colorizer.bridge import evidence as bridge_evidence
+    from furniture_colorizer.bridge import materials as bridge_materials
+    from furniture_colorizer.bridge import segment
+    from scene_state import build_room, colorize_sofa, only
+
+    room = build_room()
+    assert colorize_sofa() == {"FINISHED"}
+    armchair = room["Armchair"]
+    designers = {s.material.name for s in armchair.material_slots if s.material is not None}
+    only(armchair, room["Sofa"])
+    assert bpy.ops.object.join() == {"FINISHED"}
+    assert any(bridge_materials.MATERIAL_KEY in s.material for s in armchair.material_slots if s.material)
+    read = bridge_evidence.object_evidence(armchair, segment.triangles_of(armchair)[2])
+    named = {m.name for m in read.materials if m.name}
+    assert named and named <= designers
+
+
 def test_a_corrupt_gltf_is_one_error_line(addon, capfd, tmp_path):
     model = tmp_path / "table.glb"
     model.write_bytes(b"glTF\x02\x00\x00\x00garbage")
