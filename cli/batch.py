@@ -90,6 +90,14 @@ def collect_jobs(args) -> list:
     return batch_jobs.collect(args.inputs, defaults(args))
 
 
+def check_photo_options(args, jobs) -> None:
+    """--box and --confirm are the photo's: JobError when no job is in photo mode (rather than ignore them)."""
+    given = [name for name, value in (("--box", args.box), ("--confirm", args.confirm)) if value]
+    if given and not any(job.get("mode") == "photo" for job in jobs):
+        raise JobError(f"{' and '.join(given)} apply only with photos (--mode photo, or a job list's "
+                       f"\"mode\": \"photo\" lines), and no job here is in photo mode")
+
+
 def check_out(out: Path) -> None:
     """The output folder takes new files and has room, and results.jsonl is not read-only; JobError if not."""
     from ..core.errors import ColorizerError
@@ -357,14 +365,16 @@ def main(argv) -> int:
         return refused_arguments(exc, argv)
     args.out = args.out.resolve()
     try:
-        check_out(args.out)
         if args.job_file:  # a worker of a --jobs N batch
+            check_out(args.out)
             if args.parent_pipe:
                 end_with_parent()
             w, n = (int(x) for x in args.worker.split("/"))
             return cli_args.OK if run_worker(args, json.loads(args.job_file.read_text())[w::n],
                                              label=f" w{w}") else cli_args.FAILED
         jobs = collect_jobs(args)
+        check_photo_options(args, jobs)  # before the output folder is made: a refusal leaves nothing
+        check_out(args.out)
     except JobError as exc:
         return refuse(exc, args.json)
     if not jobs:

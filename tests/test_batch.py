@@ -144,6 +144,16 @@ def test_bad_arguments_exit_2(tmp_path):
     assert not (tmp_path / "results.jsonl").exists()
 
 
+def test_box_and_confirm_outside_photo_mode_are_refused_and_change_nothing(tmp_path):
+    for given in (["--box", "1", "2", "30", "40"], ["--confirm"]):
+        out = tmp_path / "out"
+        proc = batch(SCENES / "bedroom" / "scene.json", "--theme", "ncp-001", *given, "--out", out)
+        errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+        assert proc.returncode == 2 and len(errors) == 1 and "Traceback" not in proc.stderr, proc.stderr
+        assert errors[0].startswith(f"error: {given[0]} apply only with photos"), errors
+        assert not out.exists()
+
+
 def test_two_workers_same_ok_keys(first_run):
     base, out1, _ = first_run
     out2 = base / "out2"
