@@ -7,6 +7,7 @@ writes, so a failure leaves the scene as it was.
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -140,7 +141,7 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
     except ColorizerError as exc:
         raise ColorizerError(f"{path.name}: {exc}") from None
     lib = library.get_library(options)
-    pairs, aligned, notices, unfit = [], {}, [], []
+    pairs, aligned, notices, unfit, masks = [], {}, [], [], []
     for obj in targets:
         category = colorization.object_category(obj)
         try:
@@ -171,7 +172,8 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
             target = Path(mask_path)
             if len(targets) > 1:
                 target = target.with_name(f"{target.stem}-{obj.name}{target.suffix or '.png'}")
-            aligned[obj.name]["mask"] = str(reading.write_mask(target))
+            masks.append((reading, target))
+            aligned[obj.name]["mask"] = str(target)
     if not pairs:
         raise ColorizerError(f"{path.name}: " + "; ".join(n.text for n in unfit))
     pieces = photo_parts.separate_pieces(found.mask)
@@ -186,12 +188,40 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
     fits = ", ".join(f"{name} IoU {data['iou']:.2f}" + ("" if data["fit_good"] else ", not a sure fit")
                      for name, data in aligned.items())
     message = f"Colorized after {path.name} (the best view's outline fit: {fits})"
-    done = _finish("colorize_from_photo", message, pairs, plan_notices(plans) + notices + unfit + refused + skipped,
-                   timings, photo=str(path), aligned=aligned, box=list(box) if box else None, confirmed=confirm,
-                   pieces=pieces)
+    # The masks go in hidden files first, named as theirs once the scene is written: a refusal (a swatch
+    # image that does not load) or a failed write leaves no mask behind.
+    partials = _write_partials(masks)
+    try:
+        done = _finish("colorize_from_photo", message, pairs,
+                       plan_notices(plans) + notices + unfit + refused + skipped, timings, photo=str(path),
+                       aligned=aligned, box=list(box) if box else None, confirmed=confirm, pieces=pieces)
+    except BaseException:
+        _remove(partials)
+        raise
+    for partial, (_, target) in zip(partials, masks):
+        partial.replace(target)
     for obj, _ in pairs:  # what the panel shows as the photo's confidence: how well the outline fits
         obj.fcol.photo_match_confidence = min(max(aligned[obj.name]["iou"], 0.0), 1.0)
     return done
+
+
+def _write_partials(masks) -> list:
+    """Each (reading, path) mask written whole to a hidden file beside its path; the hidden files. A failed
+    write is a ColorizerError naming the path, and leaves none of them."""
+    partials = []
+    for reading, target in masks:
+        partials.append(target.with_name(f".{target.stem}.partial{os.getpid()}{target.suffix}"))
+        try:
+            reading.write_mask(partials[-1])
+        except OSError as exc:
+            _remove(partials)
+            raise ColorizerError(f"could not write the mask {target}: {exc.strerror or exc}") from None
+    return partials
+
+
+def _remove(paths) -> None:
+    for leftover in paths:
+        leftover.unlink(missing_ok=True)
 
 
 @one_thread_while

@@ -189,6 +189,27 @@ def test_colorize_from_photo_reads_the_best_fitting_view_and_saves_the_mask(room
     assert armchair.fcol.photo_match_confidence == pytest.approx(min(data["iou"], 1.0))
 
 
+@pytest.mark.skipif(not PHOTO.is_file(), reason="the research photos are not beside the repository")
+def test_a_refused_colorize_from_photo_writes_no_mask(room, tmp_path):
+    """The photo fits, but no swatch image of the library loads: refused at the swatch check, after the photo
+    was read; the mask asked for is not written, nor anything beside it."""
+    import shutil
+
+    library = tmp_path / "textures"
+    shutil.copytree(ROOT / "database" / "textures", library)
+    for image in (library / "images").iterdir():
+        data = image.read_bytes()
+        image.write_bytes(data[: len(data) * 2 // 3])
+    masks = tmp_path / "masks"
+    masks.mkdir()
+    armchair = room["Armchair"]
+    _select([armchair])
+    before = _look([armchair])
+    with pytest.raises(ColorizerError, match="swatch image .* cannot be read"):
+        colorize.from_photo([armchair], PHOTO, app.Options(library_path=str(library)), mask_path=masks / "read.png")
+    assert list(masks.iterdir()) == [] and _look([armchair]) == before
+
+
 def test_a_photo_of_something_else_is_refused_unless_confirmed(room):
     """A sofa's picture for the lamp: no view of the lamp fits its outline, so nothing changes unless confirmed."""
     lamp = room["Lamp"]
