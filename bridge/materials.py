@@ -77,11 +77,14 @@ def _load_image(path):
     stamp = _file_stamp(path)
     with decoder_complaints() as said:
         try:
-            image = bpy.data.images.load(str(path), check_existing=True)
+            image = _read_since_changed(path, stamp) or bpy.data.images.load(str(path), check_existing=True)
+            if image.get(IMAGE_STAMP, stamp) != stamp:
+                # The file changed since this image was read. Reloading it would change what its wearers show
+                # before the command can still be refused: the file is read anew beside it instead (its
+                # wearers' materials are made anew when written, the stale image purged once unused).
+                image = bpy.data.images.load(str(path), check_existing=False)
         except RuntimeError:
             raise ColorizerError(f"The swatch image {path.name} of the texture library cannot be read") from None
-        if image.get(IMAGE_STAMP, stamp) != stamp:
-            image.reload()  # the file changed since it was read: its pixels are stale
         width, height = image.size  # reading the size loads the pixels
     if not (width and height) or said:
         if len(bpy.data.images) > count and image.users == 0:
@@ -93,6 +96,23 @@ def _load_image(path):
     return image
 
 
+def _read_since_changed(path, stamp):
+    """The image of the swatch file read since the file last changed, else None."""
+    if not stamp:
+        return None
+    for image in bpy.data.images:
+        if image.get(IMAGE_STAMP) == stamp and image.library is None and _same_file(image, path):
+            return image
+    return None
+
+
+def _same_file(image, path) -> bool:
+    try:
+        return Path(bpy.path.abspath(image.filepath)).resolve() == Path(path).resolve()
+    except (OSError, ValueError):
+        return False
+
+
 def _still_shows(mat, path) -> bool:
     """Whether a swatch material found again still shows its swatch file as it is now: its one image node
     has the file's image, loaded, read since the file last changed."""
@@ -101,12 +121,8 @@ def _still_shows(mat, path) -> bool:
     if len(nodes) != 1 or nodes[0].image is None or not nodes[0].outputs["Color"].is_linked:
         return False
     image, stamp = nodes[0].image, _file_stamp(path)
-    try:
-        same_file = Path(bpy.path.abspath(image.filepath)).resolve() == Path(path).resolve()
-    except (OSError, ValueError):
-        same_file = False
-    return (same_file and bool(stamp) and mat.get(IMAGE_STAMP) == stamp and image.get(IMAGE_STAMP) == stamp
-            and image.size[0] > 0)  # reading the size loads the pixels (a reopened file's are not yet)
+    return (_same_file(image, path) and bool(stamp) and mat.get(IMAGE_STAMP) == stamp
+            and image.get(IMAGE_STAMP) == stamp and image.size[0] > 0)  # reading the size loads the pixels (a reopened file's are not yet)
 
 
 def _retire(mat) -> None:

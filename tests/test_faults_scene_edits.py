@@ -107,6 +107,27 @@ def test_a_spoiled_swatch_material_is_rebuilt_not_reused(room, edit):
     assert object_hashes(sofa) == room["before"]
 
 
+def _pixels(image) -> np.ndarray:
+    pixels = np.empty(len(image.pixels), dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    return pixels
+
+
+def test_a_swatch_file_damaged_on_disk_is_refused_and_the_image_shown_is_not_reloaded(room):
+    """The library's file of a swatch the sofa wears is cut short: the next colorize is refused at its check,
+    and the image the sofa shows keeps the pixels it had (it is not reloaded from the damaged file)."""
+    sofa = room["Sofa"]
+    image = _swatch_nodes(sofa)[0].image
+    path, shown, stamp = _file_of(image), _pixels(image), image[materials.IMAGE_STAMP]
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    before = scene_state()
+    with pytest.raises(RuntimeError, match=f"swatch image {path.name} .*cannot be read"):
+        colorize_sofa()
+    assert scene_state() == before
+    assert image[materials.IMAGE_STAMP] == stamp and np.array_equal(_pixels(image), shown)
+
+
 @pytest.mark.parametrize("edit", ["image deleted", "material deleted"])
 def test_a_spoiled_box_mapped_swatch_material_is_rebuilt(empty_scene, edit):
     sofa = build_room()["Sofa"]
