@@ -12,13 +12,17 @@ on the long side.
 - Float formats (OpenEXR, Radiance HDR) hold linear light: their buffer is
   read as loaded (linear, premultiplied) and encoded to sRGB here.
 
-A damaged file (a truncated JPEG, say) still decodes, into whatever the
-decoder filled in, and the decoder says so only on the process's stderr:
-decoder_complaints listens there while a file is decoded, so such a file is
-refused with the decoder's words rather than read silently.
+A file Blender cannot decode gives an image without pixels (size 0), and is
+refused as such. A damaged file (a truncated JPEG, say) still decodes, into
+whatever the decoder filled in, and the decoder says so only on the
+process's stderr, in its own fixed form: decoder_complaints listens there
+while a file is decoded and keeps the decoders' reports of damage (not their
+warnings about a whole file), so such a file is refused with the decoder's
+words rather than read silently.
 """
 
 import os
+import re
 import sys
 import tempfile
 from contextlib import contextmanager
@@ -46,14 +50,37 @@ LINEAR_FORMATS = {"OPEN_EXR", "OPEN_EXR_MULTILAYER", "HDR"}
 LINEAR_EXTENSIONS = {".exr", ".hdr"}
 
 
-# What a decoder's complaint says (libjpeg, libpng, OpenImageIO, Blender's image reader).
-COMPLAINTS = ("corrupt", "premature", "error", "truncat", "invalid", "unknown file-format", "couldn't", "failed")
+# A decoder that met damage yet gave pixels says so on stderr, each in its own fixed form and at its own
+# level: these are the forms of the reports that mean the pixels are not all the file's. A decoder's warning
+# about a whole file (libtiff's "Warning, ...", libpng's "libpng warning: ..."), libjpeg's about its ICC
+# profile, and whatever else is written meanwhile, decide nothing.
+DAMAGE_REPORTS = (
+    # Blender's own log (5.0 and later), at error level, from its image readers: "00:00.320  image.read  | ERROR"
+    re.compile(r"^[\d:.]+\s+(image|imbuf)[\w.]*\s+\|\s*(?P<report>(ERROR|FATAL)\b.*)$"),
+    # Blender 4.5's WebP reader, which logs without a level
+    re.compile(r"^(?P<report>WebP: .+)$"),
+    # libjpeg's warnings that data was missing or unreadable and made up
+    re.compile(r"^(?P<report>Corrupt JPEG data: (?!bad ICC marker).*|Premature end of JPEG file"
+               r"|Invalid SOS parameters for sequential JPEG|Inconsistent progression sequence .*)$"),
+    # libpng's and libtiff's errors ("TIFFReadEncodedStrip: Read error ...", "LZWDecode: Not enough data ...")
+    re.compile(r"^(?P<report>libpng error: .+)$"),
+    re.compile(r"^(?P<report>(TIFF\w*|\w+Decode): (?!Warning, ).+)$"),
+)
+
+
+def damage_report(line: str) -> str | None:
+    """What a decoder reports of damage in one line of stderr, or None when the line is no such report."""
+    for form in DAMAGE_REPORTS:
+        found = form.match(line.strip())
+        if found:
+            return found.group("report").strip()
+    return None
 
 
 @contextmanager
 def decoder_complaints():
-    """Inside the `with`, what anyone writes to stderr is caught; after it, the list yielded holds the lines
-    that are a decoder's complaint (without Blender's log prefix). Everything caught is passed on to stderr."""
+    """Inside the `with`, what anyone writes to stderr is caught; after it, the list yielded holds the decoders'
+    reports of damage among it (damage_report). Everything caught is passed on to stderr."""
     said = []
     sys.stderr.flush()
     try:
@@ -73,10 +100,8 @@ def decoder_complaints():
             text = caught.read()
             if text:
                 os.write(2, text)
-            for line in text.decode("utf-8", "replace").splitlines():
-                words = line.split("|", 1)[-1].strip()  # "00:00.910  image.read | ERROR ..." -> "ERROR ..."
-                if any(c in words.lower() for c in COMPLAINTS):
-                    said.append(words)
+            reports = (damage_report(line) for line in text.decode("utf-8", "replace").splitlines())
+            said.extend(report for report in reports if report)
 
 
 def linear_to_srgb(linear: np.ndarray) -> np.ndarray:

@@ -151,6 +151,63 @@ def test_a_jpeg_reads_as_pillow_decodes_it(tmp_path):
     assert np.all(pixels[..., 3] == 1.0)
 
 
+def write_tiff_tags_unsorted(path: Path, rgb) -> Path:
+    """A whole, uncompressed 8-bit RGB TIFF of an (H, W, 3) uint8 array whose directory lists its tags out of
+    order: libtiff reads every pixel, warning "Invalid TIFF directory; tags are not sorted in ascending order"."""
+    height, width, _ = rgb.shape
+    pixels = np.ascontiguousarray(rgb, dtype=np.uint8).tobytes()
+    count = 10
+    bits_at = 8 + 2 + 12 * count + 4
+    data_at = bits_at + 6
+    tags = [(257, 3, height), (256, 3, width), (258, 3, bits_at), (259, 3, 1), (262, 3, 2), (273, 4, data_at),
+            (277, 3, 3), (278, 3, height), (279, 4, len(pixels)), (284, 3, 1)]  # (tag, type, value): 257 first
+    out = b"II*\x00" + struct.pack("<IH", 8, count)
+    for tag, kind, value in tags:
+        tag_count = 3 if tag == 258 else 1  # BitsPerSample: three values, stored after the directory
+        out += struct.pack("<HHI", tag, kind, tag_count)
+        out += struct.pack("<I", value) if kind == 4 or tag == 258 else struct.pack("<HH", value, 0)
+    path.write_bytes(out + struct.pack("<I", 0) + struct.pack("<HHH", 8, 8, 8) + pixels)
+    return path
+
+
+def test_a_whole_tiff_its_decoder_only_warns_about_is_read(tmp_path, capfd):
+    rgb = photo_like()
+    path = write_tiff_tags_unsorted(tmp_path / "unsorted.tif", rgb)
+    pixels = images.read_pixels(path)
+    assert "Invalid TIFF directory; tags are not sorted" in capfd.readouterr().err  # what libtiff warned
+    assert np.array_equal(np.round(pixels[..., :3] * 255).astype(np.uint8), rgb)
+
+
+def test_a_tiff_cut_short_is_refused_by_what_its_decoder_reports(tmp_path):
+    from PIL import Image
+
+    whole = tmp_path / "whole.tif"
+    Image.fromarray(photo_like()).save(whole, compression="raw")
+    cut = tmp_path / "cut.tif"
+    cut.write_bytes(whole.read_bytes()[: whole.stat().st_size * 2 // 3])
+    with pytest.raises(PaletteError, match="cut.tif is damaged, the decoder says: TIFFReadEncodedStrip: Read error"):
+        images.read_pixels(cut)
+
+
+@pytest.mark.parametrize("line, report", [
+    ("Corrupt JPEG data: premature end of data segment", "Corrupt JPEG data: premature end of data segment"),
+    ("00:00.321  image.webp       | ERROR Failed to decode image", "ERROR Failed to decode image"),
+    ("WebP: Failed to decode image", "WebP: Failed to decode image"),
+    ("libpng error: IDAT: Read error: hit end of file in png reader",
+     "libpng error: IDAT: Read error: hit end of file in png reader"),
+    ("LZWDecode: Not enough data at scanline 4 (short 50 bytes).",
+     "LZWDecode: Not enough data at scanline 4 (short 50 bytes)."),
+    # warnings about a whole file, and lines of anyone else
+    ("TIFFReadDirectoryCheckOrder: Warning, Invalid TIFF directory; tags are not sorted in ascending order.", None),
+    ("libpng warning: iCCP: known incorrect sRGB profile", None),
+    ("Corrupt JPEG data: bad ICC marker", None),
+    ("00:00.016  color_management | ERROR could not find the display 'sRGB'", None),
+    ("Error: the add-on failed to save its preferences", None),
+])
+def test_a_decoders_report_of_damage_is_known_by_its_form_and_level(line, report):
+    assert images.damage_report(line) == report
+
+
 def test_an_exr_holds_linear_light_and_reads_as_srgb(empty_scene, tmp_path):
     height, width = 8, 12
     linear = np.linspace(0.0, 1.0, height * width * 3, dtype=np.float32).reshape(height, width, 3)
