@@ -240,16 +240,17 @@ def flat_material(category, color):
 def mapped(material, how):
     """The material as an object mapped `how` (bridge/uv.ensure_uv_layer) wears it: itself, or for a
     box-mapped object its variant that projects the texture from the object's coordinates (times the
-    object's scale, so one unit stays one metre) instead of reading FCOL_UV. Flat colours need no variant."""
+    object's world scale along each of its axes, its parents' included, so one unit is one metre of the
+    world, as on FCOL_UV) instead of reading FCOL_UV. Flat colours need no variant."""
     tree = node_tree(material)
     coords = [n for n in tree.nodes if n.type == "UVMAP" and n.uv_map == uv.UV_LAYER] if tree else []
     if how != uv.BOX or material is None or MATERIAL_KEY not in material or not coords:
         return material
     key = material[MATERIAL_KEY] + BOX_SUFFIX
     box = _find_material(key)
-    if box is not None and _images_of(box) == _images_of(material):
+    if box is not None and _images_of(box) == _images_of(material) and not _reads_own_scale(box):
         return box
-    if box is not None:  # its image deleted or replaced since: made again from the checked material
+    if box is not None:  # its image deleted or replaced since, or made by an older version: made again
         _retire(box)
     box = material.copy()
     box.name = f"{material.name} (box)"
@@ -258,14 +259,11 @@ def mapped(material, how):
     for old in [n for n in nodes if n.type == "UVMAP" and n.uv_map == uv.UV_LAYER]:
         targets = [link.to_socket for link in old.outputs["UV"].links]
         position = nodes.new("ShaderNodeTexCoord")
-        size = nodes.new("ShaderNodeAttribute")
-        size.attribute_type = "OBJECT"
-        size.attribute_name = "scale"  # the object's own scale, read at render time
         metres = nodes.new("ShaderNodeVectorMath")
         metres.operation = "MULTIPLY"
-        position.location, size.location, metres.location = (-1300, 350), (-1300, 100), (-1100, 300)
+        position.location, metres.location = (-1300, 350), (-1100, 300)
         links.new(position.outputs["Object"], metres.inputs[0])
-        links.new(size.outputs["Vector"], metres.inputs[1])
+        links.new(_world_scale(nodes, links), metres.inputs[1])
         for socket in targets:
             links.new(metres.outputs["Vector"], socket)
         nodes.remove(old)
@@ -273,6 +271,31 @@ def mapped(material, how):
         tex.projection = "BOX"
         tex.projection_blend = 0.2  # softens the seams where the projection turns
     return box
+
+
+def _world_scale(nodes, links):
+    """A socket that gives, at render time, the object's world scale along each of its own axes: the length
+    of each axis carried to world space, which takes in its parents' scale (and an instancer's), where the
+    object's own scale would not."""
+    scale = nodes.new("ShaderNodeCombineXYZ")
+    scale.location = (-1300, 100)
+    for i, name in enumerate("XYZ"):
+        axis = nodes.new("ShaderNodeVectorTransform")
+        axis.vector_type, axis.convert_from, axis.convert_to = "VECTOR", "OBJECT", "WORLD"
+        axis.inputs["Vector"].default_value = [float(i == k) for k in range(3)]
+        length = nodes.new("ShaderNodeVectorMath")
+        length.operation = "LENGTH"
+        axis.location, length.location = (-1700, 100 - 150 * i), (-1500, 100 - 150 * i)
+        links.new(axis.outputs["Vector"], length.inputs[0])
+        links.new(length.outputs["Value"], scale.inputs[name])
+    return scale.outputs["Vector"]
+
+
+def _reads_own_scale(box) -> bool:
+    """Whether a box-mapped variant scales by the object's own scale (as older versions made it)."""
+    tree = node_tree(box)
+    return tree is not None and any(n.type == "ATTRIBUTE" and n.attribute_type == "OBJECT"
+                                    and n.attribute_name == "scale" for n in tree.nodes)
 
 
 def _images_of(mat) -> list:

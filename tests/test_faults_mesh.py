@@ -141,6 +141,81 @@ def test_a_box_mapped_sofa_says_so_and_picks_alternatives_box_mapped(room):
     assert materials.wears_box_mapped(sofa) and consistent(sofa) == []
 
 
+def _ramp_swatch(folder, tile_size_m):
+    """A library swatch shown as a left-to-right ramp from black to white, tiled every `tile_size_m`."""
+    import dataclasses
+
+    from furniture_colorizer.bridge import library
+    from furniture_colorizer.core import silhouette
+
+    ramp = np.repeat(np.linspace(0, 255, 64).round().astype(np.uint8)[None, :, None], 8, axis=0)
+    path = silhouette.write_png(folder / "ramp.png", np.repeat(ramp, 3, axis=2))
+    swatch = library.get_library().swatches[0]
+    return dataclasses.replace(swatch, id="test-ramp", image_path=path, tile_size_m=tile_size_m, tint=None)
+
+
+def _tiles_across(obj, folder) -> int:
+    """How many ramp tiles a top-down render shows across the object's middle, along the way the ramp runs
+    (box projection turns it): the times the ramp crosses mid grey. The object's material is shown as it is
+    (its base colour emitted, no light)."""
+    scene = bpy.context.scene
+    material = obj.material_slots[0].material
+    nodes, links = material.node_tree.nodes, material.node_tree.links
+    bsdf = next(n for n in nodes if n.type == "BSDF_PRINCIPLED")
+    emission = nodes.new("ShaderNodeEmission")
+    links.new(bsdf.inputs["Base Color"].links[0].from_socket, emission.inputs["Color"])
+    links.new(emission.outputs["Emission"], next(n for n in nodes if n.type == "OUTPUT_MATERIAL").inputs["Surface"])
+    corners = np.array([obj.matrix_world @ v.co for v in obj.data.vertices])
+    (x0, y0, _), (x1, y1, _) = corners.min(axis=0), corners.max(axis=0)
+    camera = bpy.data.objects.new("Top", bpy.data.cameras.new("Top"))
+    scene.collection.objects.link(camera)
+    camera.data.type, camera.data.ortho_scale = "ORTHO", (x1 - x0) * 0.9  # the middle 90 %
+    camera.location = ((x0 + x1) / 2, (y0 + y1) / 2, 5.0)
+    scene.camera = camera
+    scene.render.engine = "CYCLES"
+    scene.cycles.samples, scene.cycles.use_denoising = 1, False
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 200, 200, 100
+    scene.view_settings.view_transform = "Standard"
+    scene.render.filepath = str(folder / f"{obj.name}.png")
+    for other in scene.objects:
+        other.hide_render = other not in (obj, camera)
+    bpy.ops.render.render(write_still=True)
+    image = bpy.data.images.load(scene.render.filepath)
+    pixels = np.empty(len(image.pixels), dtype=np.float32)
+    image.pixels.foreach_get(pixels)
+    red = pixels.reshape(image.size[1], image.size[0], -1)[..., 0]
+    line = max((red[len(red) // 2, :], red[:, len(red) // 2]), key=np.ptp)  # the one the ramp runs along
+    above = line > (line.min() + line.max()) / 2
+    return int(np.count_nonzero(above[1:] != above[:-1]))
+
+
+@pytest.mark.parametrize("scaled", ["parent", "object"])
+def test_box_mapped_tiles_are_as_large_in_the_world_as_uv_mapped_ones(empty_scene, tmp_path, scaled):
+    """Two 1 x 1 planes scaled 2x, by their parent (an empty) or themselves, so 2 m across in the world, one
+    UV-mapped, one box-mapped (8 UV maps): a 0.25 m swatch shows 2 m / 0.25 m = 8 tiles across both (7.2 in
+    the middle 90 % a render shows: 7 or 8 crossings of mid grey, by where the tiles begin)."""
+    from furniture_colorizer.bridge import materials
+
+    parent = bpy.data.objects.new("Parent", None)
+    bpy.context.scene.collection.objects.link(parent)
+    if scaled == "parent":
+        parent.scale = (2.0, 2.0, 2.0)
+    tiles = {}
+    for name in ("UV-mapped", "Box-mapped"):
+        bpy.ops.mesh.primitive_plane_add(size=1.0)
+        plane = bpy.context.active_object
+        plane.name, plane.parent = name, parent
+        if scaled == "object":
+            plane.scale = (2.0, 2.0, 2.0)
+        if name == "Box-mapped":
+            _fill_uv_maps(plane.data)
+        bpy.context.view_layer.update()
+        how = materials.assign_slot(plane, 0, materials.swatch_material(_ramp_swatch(tmp_path, 0.25)))
+        assert (how == uv.BOX) == (name == "Box-mapped")
+        tiles[name] = _tiles_across(plane, tmp_path)
+    assert all(7 <= n <= 8 for n in tiles.values()), tiles
+
+
 def test_a_sofa_already_colorized_keeps_its_own_map_when_the_others_fill_up(room):
     sofa = room["Sofa"]
     ACTIONS["colorize"]()
