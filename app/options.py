@@ -62,6 +62,16 @@ class Options:
         return replace(self, **changes)
 
 
+def box_corners(box) -> tuple | None:
+    """(x0, y0, x1, y1), what the photo action takes, of a box given as X Y W H: left, top, width and height in
+    pixels from the photo's top left corner, the panel's Box, the commands' --box and a job list's "box" alike.
+    None or all zeros: None (the object is found in the whole photo)."""
+    if not box or not any(box):
+        return None
+    x, y, w, h = box
+    return x, y, x + w, y + h
+
+
 def theme_rgb(theme) -> list:
     """Five sRGB triples in 0-1, checked."""
     colors = [tuple(float(v) for v in c[:3]) for c in theme]

@@ -78,20 +78,13 @@ def add_photo_options(parser) -> None:
     parser.add_argument("--confirm", "--use-anyway", action="store_true",
                         help="with a photo, colorize even when the outline fits the photo's object poorly")
     parser.add_argument("--box", type=non_negative, nargs=4, metavar=("X", "Y", "W", "H"),
-                        help="with a photo, where the object is: left, top, width and height in its pixels")
+                        help="with a photo, where the object is: left, top, width and height in its pixels, "
+                             "from its top left corner (as the panel's Box)")
 
 
 def check_box_size(parser, args) -> None:
     if args.box and not all(args.box[2:]):
         parser.error("--box: the width and height must be at least 1")
-
-
-def box_corners(box) -> tuple | None:
-    """(x0, y0, x1, y1), what the app takes, of a command line's X Y W H box (None stays None)."""
-    if not box:
-        return None
-    x, y, w, h = box
-    return x, y, x + w, y + h
 
 
 def add_render_options(parser, *, resolution=(320, 320)) -> None:

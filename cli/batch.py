@@ -173,6 +173,7 @@ def run_job(args, job, todo) -> list:
     import bpy
 
     from ..app import colorize, recommend
+    from ..app.options import box_corners
     from ..core.errors import ColorizerError
     from . import scene
 
@@ -213,7 +214,7 @@ def run_job(args, job, todo) -> list:
         if job["mode"] == "example":
             result = colorize.scene_by_example(objects, job["record"], options)
         else:
-            result = colorize.from_photo(objects, job["photo"], options, box=cli_args.box_corners(job.get("box")),
+            result = colorize.from_photo(objects, job["photo"], options, box=box_corners(job.get("box")),
                                          confirm=bool(job.get("confirm")))
         entry = {**base, "scheme": 0, "key": job["keys"][0]}
         return [finish(args, entry, result, objects, f"{stem}-{entry['key']}", timings, start)]

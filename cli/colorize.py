@@ -106,6 +106,7 @@ def run(args) -> dict:
     import tempfile
 
     from ..app import colorize
+    from ..app.options import box_corners
     from . import scene, writable
 
     writable.check_output_options(args)  # before any work: a result that cannot be written is not worth making
@@ -124,7 +125,7 @@ def run(args) -> dict:
         if args.image_object:
             result = colorize.by_image(objects, args.image_object, options)
         elif args.photo:
-            result = colorize.from_photo(objects, args.photo, options, box=cli_args.box_corners(args.box),
+            result = colorize.from_photo(objects, args.photo, options, box=box_corners(args.box),
                                          confirm=args.confirm)
         else:
             result = colorize.scene_by_example(objects, args.scene_record, options)

@@ -148,3 +148,18 @@ def test_a_photos_parts_take_the_best_written_swatch_of_a_wider_pool(empty_scene
         distances = [m.distance for m in w.matches]
         assert distances == sorted(distances) and len(w.matches) == len(n.matches)
         assert w.match.distance <= n.match.distance + 1e-9  # the pool holds the narrow one's candidates
+
+
+def test_the_operators_box_is_x_y_width_height_as_the_commands_and_its_older_corners_still_read(armchair):
+    """Box is X, Y, width, height, as --box; the older corner form (left, top, right, bottom), as a script
+    or a remembered value gives it, means the same box. The box named in the refusal is the photo's pixels."""
+    picture = ROOT / "docs" / "images" / "colorize_sofa.png"  # 240x200
+    outside = r"the box from \(200, 0\) to \(300, 50\) reaches outside the 240x200 photo"
+    before = _state(armchair)
+    with pytest.raises(RuntimeError, match=outside):
+        bpy.ops.fcol.colorize_from_photo(filepath=str(picture), object_box=(200, 0, 100, 50))
+    with pytest.raises(RuntimeError, match=outside):
+        bpy.ops.fcol.colorize_from_photo(filepath=str(picture), box=(200, 0, 300, 50))
+    assert _state(armchair) == before
+    props = bpy.ops.fcol.colorize_from_photo.get_rna_type().properties
+    assert "X (left), Y (top), width, height" in props["object_box"].description and props["box"].is_hidden
