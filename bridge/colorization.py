@@ -253,10 +253,27 @@ def _photo_match_inputs(image_object) -> list:
              "material_category": p.material_category} for p in image_object.parts]
 
 
+def _with_roles(image_object, part_roles):
+    """The photo image object with these roles on its parts: one object per image object and roles, so the
+    copies of a model in a room (their own segmentations, one match) resolve to the very same objects, and
+    what is remembered of them (theme_adapt's layouts and batches, their adapted palettes) is shared."""
+    part_roles = tuple(tuple(r) for r in part_roles)
+    key = (id(image_object), part_roles)
+    found = _with_roles_memo.get(key)
+    if found is not None and found[0] is image_object:  # kept in the entry: its id is not another's
+        _with_roles_memo.move_to_end(key)
+        return found[1]
+    resolved = replace(image_object, parts=tuple(replace(p, roles=part_roles[k])
+                                                 for k, p in enumerate(image_object.parts)))
+    _with_roles_memo[key] = (image_object, resolved)
+    while len(_with_roles_memo) > PHOTO_MATCH_CAPACITY:
+        _with_roles_memo.popitem(last=False)
+    return resolved
+
+
 def _remember_photo_match(seg, image_object, part_roles, confidence: float) -> tuple:
     role_part = {role: k for k, roles_k in enumerate(part_roles) for role in roles_k}
-    resolved = replace(image_object, parts=tuple(replace(p, roles=tuple(part_roles[k]))
-                                                 for k, p in enumerate(image_object.parts)))
+    resolved = _with_roles(image_object, part_roles)
     result = (resolved, role_part, float(confidence))
     _photo_match_memo[(id(seg), image_object.id)] = (seg, image_object, result)
     while len(_photo_match_memo) > PHOTO_MATCH_CAPACITY:
@@ -287,6 +304,7 @@ def _recall_photo_matches(seg, stats, photos) -> None:
 
 PHOTO_MATCH_CAPACITY = 4096
 _photo_match_memo: OrderedDict = OrderedDict()
+_with_roles_memo: OrderedDict = OrderedDict()
 
 
 def _photo_match(obj, seg, image_object, stats=None) -> tuple:

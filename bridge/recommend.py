@@ -59,7 +59,7 @@ from ..core import scheme_model as sm
 from ..core import theme_adapt
 from ..core.errors import ColorizerError, PaletteError
 from ..core.palette import PALETTE_SIZE
-from . import colorization, kept
+from . import colorization, kept, segment
 
 CURRENT = "CURRENT"
 ROOM_KEY = "fcol_room"  # set by scene_builder.build_rooms on every object of a home's room
@@ -409,12 +409,24 @@ def matching_groups(nodes, objects, locked=()) -> tuple:
     return tuple(tuple(group) for group in groups.values() if len(group) > 1)
 
 
+SHAPES_CAPACITY = 256
+_shapes: dict = {}  # digest of a mesh's read geometry (bridge/segment.mesh_geometry) -> mesh_shape's digest
+
+
 def mesh_shape(mesh) -> tuple:
-    """(vertices, faces, digest of the vertex positions to 0.1 mm): equal for the copies of one model."""
-    co = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
-    mesh.vertices.foreach_get("co", co)
-    # + 0.0: a -0.0 rounded is 0.0, so the copies hash alike
-    digest = hashlib.blake2b((np.round(co, 4) + 0.0).tobytes(), digest_size=16).hexdigest()
+    """(vertices, faces, digest of the vertex positions to 0.1 mm): equal for the copies of one model.
+
+    The positions are the ones segment.mesh_geometry keeps (read again only when they changed; reading
+    them as float64 through the vertices costs some 1 ms per chair), and the digest is kept by theirs."""
+    geometry = segment.mesh_geometry(mesh)
+    digest = _shapes.get(geometry.digest)
+    if digest is None:
+        co = geometry.positions.astype(np.float64)  # float32 as stored: the values vertices.co reads
+        # + 0.0: a -0.0 rounded is 0.0, so the copies hash alike
+        digest = hashlib.blake2b((np.round(co, 4) + 0.0).tobytes(), digest_size=16).hexdigest()
+        if len(_shapes) >= SHAPES_CAPACITY:
+            _shapes.clear()
+        _shapes[geometry.digest] = digest
     return len(mesh.vertices), len(mesh.polygons), digest
 
 

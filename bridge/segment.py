@@ -124,6 +124,7 @@ class _Geometry:
 
 GEOMETRY_CAPACITY = 256   # mesh datablocks remembered
 SEGMENT_CAPACITY = 64     # segmentations remembered
+COPIES_CAPACITY = 64      # per segmentation, the copies' own evidence (_with_evidence_of)
 _geometry: OrderedDict = OrderedDict()
 _segmentations: OrderedDict = OrderedDict()
 
@@ -150,14 +151,45 @@ def mesh_geometry(mesh) -> _Geometry:
     return _remember(_geometry, key, _Geometry(positions, corners, tri_polygon, triangles), GEOMETRY_CAPACITY)
 
 
-def _with_evidence_of(result, digest: str, evidence):
-    """A remembered segmentation (made with evidence of `digest`) for an object whose materials decide the
-    same (ModelEvidence.decision_digest): a copy's own, with what its materials say (their names, colours)
-    per component where they are not the ones it was made with."""
-    if result.evidence is None or evidence.digest() == digest:
+DIGESTS_CAPACITY = 256
+_evidence_digests: dict = {}
+
+
+def _digests(evidence) -> tuple:
+    """(decision_digest, digest) of an object's evidence, kept by all they read (the materials' fields, as
+    their repr writes them exactly, and each triangle's material): an object's are asked for at every
+    segment_object, and its materials' classes (names matched against the vocabulary) cost more than reading them."""
+    key = (repr(evidence.materials), np.ascontiguousarray(evidence.tri_material, dtype=np.int64).tobytes())
+    found = _evidence_digests.get(key)
+    if found is None:
+        if len(_evidence_digests) >= DIGESTS_CAPACITY:
+            _evidence_digests.clear()
+        found = _evidence_digests[key] = (evidence.decision_digest(), evidence.digest())
+    return found
+
+
+def _with_evidence_of(entry, evidence):
+    """A remembered segmentation entry's result for an object whose materials decide the same
+    (ModelEvidence.decision_digest): a copy's own, with what its materials say (their names, colours) per
+    component where they are not the ones it was made with. Derived once per copy and kept in the entry by
+    all component_evidence reads, so a copy gets the very same object each time: the memos keyed by it
+    (bridge/colorization.py's photo matches, theme_adapt's layouts) find it again."""
+    result, digest, copies = entry[2], entry[4], entry[5]
+    if result.evidence is None:
         return result
-    per_component = model_evidence.component_evidence(evidence, result.tri_component, len(result.component_area))
-    return replace(result, evidence=per_component)
+    own = _digests(evidence)[1]
+    if own == digest:
+        return result
+    groups = None if evidence.tri_group is None else np.asarray(evidence.tri_group).tobytes()
+    key = (own, evidence.groups, groups)
+    found = copies.get(key)
+    if found is None:
+        n = len(result.component_area)
+        per_component = model_evidence.component_evidence(evidence, result.tri_component, n)
+        if len(copies) >= COPIES_CAPACITY:
+            copies.clear()
+        found = copies[key] = replace(result, evidence=per_component)
+    return found
 
 
 def _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers, evidence):
@@ -216,13 +248,13 @@ def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[se
     classifiers = classifiers if classifiers is not None else get_classifiers()
     face_classifiers = get_face_classifiers()
     evidence = bridge_evidence.object_evidence(obj, geometry.tri_polygon)
-    key = (geometry.digest, scale.tobytes(), evidence.decision_digest(), category,
+    key = (geometry.digest, scale.tobytes(), _digests(evidence)[0], category,
            None if parts is None else tuple(tuple(p) for p in parts), id(classifiers), id(face_classifiers))
     found = _segmentations.get(key)
     # The classifier sets are kept in the entry, so their ids cannot be another set's.
     if found is not None and found[0] is classifiers and found[1] is face_classifiers:
         _segmentations.move_to_end(key)
-        return _with_evidence_of(found[2], found[4], evidence), found[3]
+        return _with_evidence_of(found, evidence), found[3]
     result = _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers, evidence)
     polygon_component = np.zeros(len(obj.data.polygons), dtype=np.int64)
     polygon_component[geometry.tri_polygon] = result.tri_component
@@ -230,6 +262,6 @@ def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[se
                   result.component_role, result.component_part, result.confidence, result.glass):
         if isinstance(array, np.ndarray):
             array.setflags(write=False)
-    _remember(_segmentations, key, (classifiers, face_classifiers, result, polygon_component, evidence.digest()),
-              SEGMENT_CAPACITY)
+    entry = (classifiers, face_classifiers, result, polygon_component, _digests(evidence)[1], {})  # {}: copies'
+    _remember(_segmentations, key, entry, SEGMENT_CAPACITY)
     return result, polygon_component

@@ -149,3 +149,65 @@ def test_copies_whose_materials_differ_only_by_name_are_segmented_once(empty_sce
         if result.evidence is not None:
             names = {s.material.name for s in chair.material_slots if s.material}
             assert set(result.evidence.names) <= names, (chair.name, result.evidence.names)
+
+
+def _meeting_room_shelves():
+    objects = scene_builder.build_room(ROOM.parents[2] / "samples" / "scenes" / "meeting_room" / "scene.json")
+    return [o for o in objects if o.get("fcol_category") == "bookcase"]
+
+
+def _has_own_evidence(obj, result) -> bool:
+    """Whether the result's per-component evidence is what the object's own materials say, derived afresh."""
+    from dataclasses import fields
+
+    from furniture_colorizer.core import evidence as core_evidence
+
+    own = evidence.object_evidence(obj, segment.mesh_geometry(obj.data).tri_polygon)
+    fresh = core_evidence.component_evidence(own, result.tri_component, len(result.component_area))
+    for f in fields(fresh):
+        x, y = getattr(result.evidence, f.name), getattr(fresh, f.name)
+        if isinstance(y, np.ndarray):
+            if not np.array_equal(x, y, equal_nan=y.dtype.kind == "f"):
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+def test_a_copy_gets_its_own_evidence_once_and_anew_when_its_materials_change(empty_scene):
+    """The meeting room's shelves: one mesh, materials named per copy ("Blanc", "Blanc.001"). The second
+    copy's segmentation, with its own names, is the very same object each time (what is remembered of its
+    photo matches is keyed by it), and a renamed material gives one with the new name."""
+    first, copy = _meeting_room_shelves()
+    segment.clear_caches()
+    a = segment.segment_object(first, "bookcase")[0]
+    b = segment.segment_object(copy, "bookcase")[0]
+    assert b is not a and b.evidence is not None
+    assert segment.segment_object(copy, "bookcase")[0] is b
+    assert _has_own_evidence(copy, b)
+    assert np.array_equal(b.role_scores, a.role_scores)
+
+    material = next(s.material for s in copy.material_slots if s.material.name.startswith("Blanc"))
+    material.name = "Blanc.099"  # decides the same: the segmentation is shared, the names are the copy's
+    renamed = segment.segment_object(copy, "bookcase")[0]
+    assert renamed is not b and "Blanc.099" in renamed.evidence.names
+    assert _has_own_evidence(copy, renamed)
+    assert segment.segment_object(first, "bookcase")[0] is a
+
+
+def test_remembered_evidence_digests_follow_the_materials(empty_scene):
+    """segment._digests keeps an evidence's digests by its materials' fields: a material turned glass
+    (another class) gets the digests computed afresh, and so another segmentation."""
+    first, _ = _meeting_room_shelves()
+    segment.clear_caches()
+    before = segment.segment_object(first, "bookcase")[0]
+    ev = evidence.object_evidence(first, segment.mesh_geometry(first.data).tri_polygon)
+    assert segment._digests(ev) == (ev.decision_digest(), ev.digest())
+    material = next(s.material for s in first.material_slots if s.material.name == "Blanc")
+    material.name = "Glass"
+    changed = evidence.object_evidence(first, segment.mesh_geometry(first.data).tri_polygon)
+    assert changed.decision_digest() != ev.decision_digest()
+    assert segment._digests(changed) == (changed.decision_digest(), changed.digest())
+    after = segment.segment_object(first, "bookcase")[0]
+    assert after is not before
+    _same(after, _segment_afresh(first, "bookcase", None)[0])
