@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 
-from ..bridge import colorization, library, recommend as scheme
+from ..bridge import colorization, library, materials, recommend as scheme
 from ..core.errors import ColorizerError
 from ..core.palette import parse_theme, to_hex
 from . import result
@@ -180,14 +180,15 @@ def _write(pairs, surface_plans) -> dict:
     One write phase for both (app/colorize.write_plans' for the furniture, with the surfaces), so the
     unused swatch materials are purged once, after everything is written.
     """
-    writing.check_swatches([p.swatch for p in surface_plans if p.swatch is not None]
-                           + writing.swatches_of([plan for _, plan in pairs]))
-    furniture = [obj for obj, _ in pairs]
-    surfaces = sorted({obj for p in surface_plans for obj, _ in p.slots}, key=lambda o: o.name)
-    with writing.writing(furniture + [obj for obj in surfaces if obj not in furniture]):
-        reports = {obj.name: colorization.write_plan(obj, plan) for obj, plan in pairs}
-        if surface_plans:
-            scheme.write_surfaces(surface_plans)
+    with materials.swatch_files_checked_once():  # checked here, not again for every object written
+        writing.check_swatches([p.swatch for p in surface_plans if p.swatch is not None]
+                               + writing.swatches_of([plan for _, plan in pairs]))
+        furniture = [obj for obj, _ in pairs]
+        surfaces = sorted({obj for p in surface_plans for obj, _ in p.slots}, key=lambda o: o.name)
+        with writing.writing(furniture + [obj for obj in surfaces if obj not in furniture]):
+            reports = {obj.name: colorization.write_plan(obj, plan) for obj, plan in pairs}
+            if surface_plans:
+                scheme.write_surfaces(surface_plans)
     return reports
 
 

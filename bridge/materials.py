@@ -14,6 +14,7 @@ anew (the stale one keeps its wearers and is purged once nobody wears it).
 """
 
 import json
+from contextlib import contextmanager
 from pathlib import Path
 
 import bpy
@@ -65,12 +66,41 @@ def _file_stamp(path) -> str:
     return f"{st.st_size}:{st.st_mtime_ns}"
 
 
+_checked: dict | None = None  # inside swatch_files_checked_once: swatch file path -> its checked image
+
+
+@contextmanager
+def swatch_files_checked_once():
+    """Inside the `with` (one action's check and write of its swatches), each swatch file is checked once:
+    check_swatches stats and loads it, and the materials written after it reuse that image and its stamp
+    instead of stating, loading and resolving the file again for every object. Nothing else changes the
+    images meanwhile, so what they find is what checking again would find."""
+    global _checked
+    if _checked is not None:  # already inside one
+        yield
+        return
+    _checked = {}
+    try:
+        yield
+    finally:
+        _checked = None
+
+
 def _load_image(path):
     """The image datablock of a swatch file, loaded once (again when the file changed since); ColorizerError
     when it is missing, unreadable or damaged (what the decoder says is named)."""
+    found = _checked.get(str(path)) if _checked is not None else None
+    if found is not None:
+        return found
+    image = _read_image(Path(path))
+    if _checked is not None:
+        _checked[str(path)] = image
+    return image
+
+
+def _read_image(path: Path):
     from .images import decoder_complaints
 
-    path = Path(path)
     if not path.is_file():
         raise ColorizerError(f"The texture library is missing the swatch image {path.name} (in {path.parent})")
     count = len(bpy.data.images)  # load() gives the image already loaded, else one more: was it made here
@@ -100,6 +130,10 @@ def _still_shows(mat, path) -> bool:
     nodes = [n for n in tree.nodes if n.type == "TEX_IMAGE"] if tree else []
     if len(nodes) != 1 or nodes[0].image is None or not nodes[0].outputs["Color"].is_linked:
         return False
+    checked = _checked.get(str(path)) if _checked is not None else None
+    if checked is not None and nodes[0].image == checked:
+        # The image check_swatches loaded from this very file and stamped just now (and found loaded).
+        return bool(checked[IMAGE_STAMP]) and mat.get(IMAGE_STAMP) == checked[IMAGE_STAMP]
     image, stamp = nodes[0].image, _file_stamp(path)
     try:
         same_file = Path(bpy.path.abspath(image.filepath)).resolve() == Path(path).resolve()
@@ -130,6 +164,8 @@ def check_swatches(swatches) -> list:
             seen.add(swatch.id)
             images.append(_load_image(swatch.image_path))
     except ColorizerError:
+        if _checked is not None:
+            _checked.clear()  # what it holds may be removed below
         for image in images:
             if image.as_pointer() not in known and image.users == 0:
                 bpy.data.images.remove(image)
@@ -570,6 +606,8 @@ def _same_geometry(a, b) -> bool:
 
 def purge_unused_swatch_materials():
     """Remove swatch materials (and their images) that nothing uses any more."""
+    if _checked is not None:
+        _checked.clear()  # it may remove checked images
     for mat in [m for m in bpy.data.materials if MATERIAL_KEY in m and m.users == 0]:
         images = [image for image in _images_of(mat) if image]
         bpy.data.materials.remove(mat)

@@ -171,9 +171,12 @@ def palette_distances(query: np.ndarray, candidates: np.ndarray, space: str = DE
 
     `query` is (K, 3) and `candidates` (N, J, 3), both sRGB in [0, 1].
     """
-    q = to_space(query, space)
-    c = to_space(candidates, space)
-    gaps = np.linalg.norm(q[None, :, None, :] - c[:, None, :, :], axis=-1)  # (N, K, J)
+    return distances_in_space(to_space(query, space), to_space(candidates, space))
+
+
+def distances_in_space(query: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+    """palette_distances of palettes already in the space distances are measured in (to_space)."""
+    gaps = np.linalg.norm(query[None, :, None, :] - candidates[:, None, :, :], axis=-1)  # (N, K, J)
     return gaps.min(axis=2).sum(axis=1)
 
 

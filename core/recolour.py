@@ -275,23 +275,46 @@ def natural_tint(swatch_palette, target, gamut: Gamut | None):
     if found is None or found[0] is not gamut:
         if len(_NATURAL_TINTS) >= _NATURAL_TINTS_MAX:
             _NATURAL_TINTS.clear()
-        tint = natural_tint_of(swatch_palette, target, gamut)
+        tint = natural_tint_of(swatch_palette, target, gamut, _own_colour(key[:2], swatch_palette, gamut))
         found = (gamut, None if tint is None else tint.copy())
         _NATURAL_TINTS[key] = found
     return None if found[1] is None else found[1].copy()
 
 
-def natural_tint_of(swatch_palette, target, gamut: Gamut | None):
+def own_colour(swatch_palette, gamut: Gamut | None) -> tuple:
+    """(the swatch's own colour, that colour brought into the gamut), CIELAB: where natural_tint_of starts."""
+    start = srgb_to_lab(palette_mean(swatch_palette.colors, swatch_palette.weights))
+    return start, (start if gamut is None else gamut.clamp_many(start)[0])
+
+
+_OWN_COLOURS: dict = {}
+
+
+def _own_colour(key, swatch_palette, gamut: Gamut | None) -> tuple:
+    """own_colour, remembered by the palette's bytes (`key`) and the gamut: it does not depend on the
+    target, and every theme plans the same natural swatches toward other targets."""
+    found = _OWN_COLOURS.get((key, id(gamut)))
+    if found is None or found[0] is not gamut:
+        if len(_OWN_COLOURS) >= _NATURAL_TINTS_MAX:
+            _OWN_COLOURS.clear()
+        colours = own_colour(swatch_palette, gamut)
+        for array in colours:
+            array.setflags(write=False)  # shared by every later call
+        found = _OWN_COLOURS[(key, id(gamut))] = (gamut, colours)
+    return found[1]
+
+
+def natural_tint_of(swatch_palette, target, gamut: Gamut | None, own=None):
     """The colour a natural swatch is written in toward `target`, or None to keep it as it is.
 
     The swatch's own colour moves straight toward the target, by at most
     MAX_NATURAL_SHIFT and no farther than the category's gamut reaches, so it
     only ever comes nearer the target and never leaves the colours its
     category comes in. An odd swatch outside the gamut is brought into it first.
+    own: the swatch's own_colour, when the caller has it.
     """
-    start = srgb_to_lab(palette_mean(swatch_palette.colors, swatch_palette.weights))
+    start, own = own_colour(swatch_palette, gamut) if own is None else own
     goal = srgb_to_lab(np.asarray(target, dtype=np.float64))
-    own = start if gamut is None else gamut.clamp_many(start)[0]
     shift = goal - own
     size = float(np.linalg.norm(shift))
     if size > MAX_NATURAL_SHIFT:

@@ -22,7 +22,7 @@ import numpy as np
 from . import materials, recolour
 from .errors import PaletteError, TextureLibraryError
 from .jsonfile import read_versioned
-from .palette import DEFAULT_SPACE, PALETTE_SIZE, Palette, palette_distances
+from .palette import DEFAULT_SPACE, PALETTE_SIZE, Palette, distances_in_space, to_space
 
 SCHEMA = "furniture_colorizer.textures"
 SCHEMA_VERSION = 1
@@ -71,6 +71,7 @@ class TextureLibrary:
         cats = np.array([s.category for s in swatches])
         self._index = {c: np.flatnonzero(cats == c) for c in materials.NAMES}
         self._gamuts = {}
+        self._in_space = {}
 
     @staticmethod
     def load(root: str | Path) -> "TextureLibrary":
@@ -110,7 +111,7 @@ class TextureLibrary:
         if len(idx) == 0:
             raise TextureLibraryError(f"the texture library has no {category} swatches")
         query = np.asarray(query, dtype=np.float64).reshape(-1, 3)
-        dist = palette_distances(query, self._colors[idx], space)
+        dist = distances_in_space(to_space(query, space), self._colors_in(category, space))
         order = np.argsort(dist, kind="stable")[:m]
         return [Match(self.swatches[idx[i]], float(dist[i])) for i in order]
 
@@ -125,15 +126,22 @@ class TextureLibrary:
         idx = self._index.get(category)
         if idx is None or len(idx) == 0:
             raise TextureLibraryError(f"the texture library has no {category} swatches")
-        from .palette import to_space
-
         q = to_space(np.asarray(color, dtype=np.float64).reshape(1, 3), space)
-        c = to_space(self._colors[idx], space)
+        c = self._colors_in(category, space)
         dist = (np.linalg.norm(c - q[None], axis=-1) * self._weights[idx]).sum(axis=1)
         dist = dist / np.maximum(self._weights[idx].sum(axis=1), 1e-9) * PALETTE_SIZE
         order = np.argsort(dist, kind="stable")[:m]
         return [Match(self.swatches[idx[i]], float(dist[i])) for i in order]
 
+    def _colors_in(self, category: str, space: str) -> np.ndarray:
+        """The palettes of a category's swatches in a colour space (palette.to_space), converted once: every
+        part planned ranks its category's swatches."""
+        key = (category, space)
+        if key not in self._in_space:
+            converted = to_space(self._colors[self._index[category]], space)
+            converted.setflags(write=False)
+            self._in_space[key] = converted
+        return self._in_space[key]
 
     def gamut(self, category: str) -> "recolour.Gamut | None":
         """The natural gamut of a category's swatches; None when the library has none of it."""

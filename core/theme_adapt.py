@@ -514,6 +514,9 @@ def _key(image_object) -> tuple:
     return image_object.id, tuple(p.roles for p in image_object.parts)
 
 
+ROOM_CAPACITY = 4096  # adapted palettes and image objects an Adapter keeps of rooms
+
+
 class Adapter:
     """Adapted palettes of many image objects under one theme, with their layouts remembered.
 
@@ -530,7 +533,8 @@ class Adapter:
         self.store = store        # a core.array_store.ArrayStore: a batch's layouts kept across sessions
         self._layouts: dict = {}
         self._batches: dict = {}
-        self._room: dict = {}
+        self._room: dict = {}          # room_palettes' palettes
+        self._room_objects: dict = {}  # room()'s adapted image objects
 
     def layout(self, image_object) -> Layout:
         key = _key(image_object)
@@ -629,28 +633,40 @@ class Adapter:
 
     def room(self, image_objects, weights, theme, strength: float) -> list:
         """The image objects of a room adapted together: assign_room's colours, then each adapted to them."""
-        lays = [self.layout(o) for o in image_objects]
-        picked = room_assignment(image_objects, weights, theme, lays, self.gamut_of)
-        return [adapt_image_object(o, theme, strength, lay, p, self.gamut_of, q)
-                for o, lay, (p, q) in zip(image_objects, lays, picked)]
+        out = []
+        for o, lay, p, q, key in self._room_picks(image_objects, weights, theme, strength):
+            # Copies of one model (a dining room's chairs) take one image object and its colours: adapted once.
+            out.append(self._remembered(self._room_objects, key, adapt_image_object, o, theme, strength, lay, p,
+                                        self.gamut_of, q))
+        return out
 
     def room_palettes(self, image_objects, weights, theme, strength: float) -> list:
         """The (5, 3) sRGB palettes room() gives the image objects (what E_D and E_C of the room should see)."""
+        out = []
+        for o, lay, p, q, key in self._room_picks(image_objects, weights, theme, strength):
+            # The samples of one recommendation share most objects and their colours: adapted once each.
+            out.append(self._remembered(self._room, key, adapt_palette, o, theme, strength, lay, p, self.gamut_of, q))
+        return out
+
+    def _room_picks(self, image_objects, weights, theme, strength: float) -> list:
+        """Per image object (object, layout, picked, natural picked, key): room_assignment's colours, and the
+        key of all its adaptation to them reads but the layout (the object's own)."""
+        strength = check_strength(strength)
         lays = [self.layout(o) for o in image_objects]
         picked = room_assignment(image_objects, weights, theme, lays, self.gamut_of)
         theme_key = np.asarray(theme, dtype=np.float64).tobytes()
-        out = []
-        for o, lay, (p, q) in zip(image_objects, lays, picked):
-            # The samples of one recommendation share most objects and their colours: adapted once each.
-            key = (_key(o), float(strength), theme_key, np.asarray(p).tobytes(), np.asarray(q).tobytes())
-            found = self._room.get(key)
-            if found is None or found[0] is not o:
-                if len(self._room) >= 4096:
-                    self._room.clear()
-                found = (o, adapt_palette(o, theme, strength, lay, p, self.gamut_of, q))
-                self._room[key] = found
-            out.append(found[1])
-        return out
+        return [(o, lay, p, q, (_key(o), strength, theme_key, np.asarray(p).tobytes(), np.asarray(q).tobytes()))
+                for o, lay, (p, q) in zip(image_objects, lays, picked)]
+
+    @staticmethod
+    def _remembered(memo: dict, key, adapt, image_object, *args):
+        """adapt(image_object, *args), kept in `memo` by key with the object (so its id is not another's)."""
+        found = memo.get(key)
+        if found is None or found[0] is not image_object:
+            if len(memo) >= ROOM_CAPACITY:
+                memo.clear()
+            found = memo[key] = (image_object, adapt(image_object, *args))
+        return found[1]
 
 
 # ---------------------------------------------------------------- a room

@@ -3,9 +3,12 @@
 The meeting room's two shelves are copies of one model with materials named
 per copy: their photo states resolve to the very same objects (what the theme
 adapter keeps of them is then shared), and an edited mesh is matched again.
+A Recommend checks each swatch file once, and the next one sees a file
+changed since.
 """
 
 import hashlib
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -13,13 +16,16 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from furniture_colorizer.bridge import colorization, recommend, scene_builder, segment  # noqa: E402
+from furniture_colorizer import app  # noqa: E402
+from furniture_colorizer.app import recommend as app_recommend  # noqa: E402
+from furniture_colorizer.bridge import colorization, materials, recommend, scene_builder, segment  # noqa: E402
 from furniture_colorizer.core import photo_match  # noqa: E402
 
 pytestmark = pytest.mark.blender
 
 ROOT = Path(__file__).resolve().parents[1]
 MEETING_ROOM = ROOT / "samples" / "scenes" / "meeting_room" / "scene.json"
+BEDROOM = ROOT / "samples" / "scenes" / "bedroom" / "scene.json"
 PHOTOS = 24  # of the bookcase's photo image objects, enough to hold several matches
 
 
@@ -95,3 +101,69 @@ def test_a_mesh_shape_is_the_one_read_afresh_and_follows_an_edit(room):
     assert recommend.mesh_shape(chairs[0].data) == next(iter(shapes))
     groups = recommend.matching_groups([recommend.Node(o.name, "chair") for o in chairs], {o.name: o for o in chairs})
     assert sorted(len(g) for g in groups) == [len(chairs) - 1]  # the edited chair matches the others no more
+
+
+@pytest.fixture
+def bedroom(empty_scene, tmp_path):
+    """The sample bedroom on a copy of the texture library (the test changes one of its files)."""
+    library = tmp_path / "textures"
+    shutil.copytree(ROOT / "database" / "textures", library)
+    settings = bpy.context.scene.fcol
+    settings.library_path = str(library)
+    settings.theme_strength = 1.0
+    objects = scene_builder.build_room(BEDROOM)
+    for obj in objects:
+        obj.fcol.category = obj.get("fcol_category", "NONE")
+    return {"objects": objects, "options": app.Options.from_settings(settings), "library": library}
+
+
+def _worn_swatch_materials(objects):
+    return {s.material for o in objects if o.type == "MESH" for s in o.material_slots
+            if s.material is not None and materials.SWATCH_ID in s.material}
+
+
+def _image_of(material):
+    return next(n.image for n in material.node_tree.nodes if n.type == "TEX_IMAGE")
+
+
+def _file_of(material) -> Path:
+    return Path(bpy.path.abspath(_image_of(material).filepath))
+
+
+def test_a_recommend_checks_each_swatch_file_once_and_the_next_sees_it_changed(bedroom, monkeypatch):
+    from PIL import Image
+
+    theme = [(0.1, 0.2, 0.3), (0.25, 0.5, 0.7), (0.5, 0.65, 0.8), (0.86, 0.9, 0.93), (0.16, 0.6, 0.56)]
+    scene, options = bpy.context.scene, bedroom["options"]
+    app_recommend.recommend([], theme, options, scene=scene)
+    worn = _worn_swatch_materials(bedroom["objects"])
+    files = {_file_of(m) for m in worn}
+    assert files and all(f.is_relative_to(bedroom["library"]) for f in files)
+
+    stamped = []
+    real_stamp = materials._file_stamp
+    monkeypatch.setattr(materials, "_file_stamp", lambda path: stamped.append(Path(path)) or real_stamp(path))
+    app_recommend.recommend([], theme, options, scene=scene)  # the same theme: the same materials, found again
+    assert _worn_swatch_materials(bedroom["objects"]) == worn
+    assert len(stamped) == len(set(stamped)) and set(stamped) == files  # once each, all of them
+    assert materials._checked is None  # only while an action checks and writes
+
+    # The library updated since: the materials showing the changed file are made anew, from the new pixels.
+    material = max(worn, key=lambda m: m.name)
+    path = _file_of(material)
+    showing = {m: m[materials.MATERIAL_KEY] for m in worn if _file_of(m) == path}
+    kept = {m for m in worn if m not in showing}
+    with Image.open(path) as picture:
+        inverted = Image.eval(picture.convert("RGB"), lambda v: 255 - v)
+        inverted.save(path, format=picture.format or "PNG")
+    app_recommend.recommend([], theme, options, scene=scene)
+    now = _worn_swatch_materials(bedroom["objects"])
+    expected = np.asarray(inverted, dtype=np.float32).mean() / 255
+    for key in showing.values():
+        rebuilt = next(m for m in now if m.get(materials.MATERIAL_KEY) == key)
+        assert rebuilt not in showing and rebuilt[materials.IMAGE_STAMP] == real_stamp(path)
+        image = _image_of(rebuilt)
+        pixels = np.empty(len(image.pixels), dtype=np.float32)
+        image.pixels.foreach_get(pixels)
+        assert abs(pixels.reshape(-1, image.channels)[:, :3].mean() - expected) < 0.02
+    assert {m for m in now if _file_of(m) != path} == kept  # the unchanged files' materials, reused
