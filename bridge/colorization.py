@@ -215,7 +215,8 @@ def resolve_parts(obj, category, image_objects, *, classifiers=None) -> list:
     the photo match gives them on the mesh, so their materials, and so what of them a theme may recolour,
     are known (core/theme_adapt.layout); a render image object as it is. Changes nothing in the scene."""
     image_objects = list(image_objects)
-    photos = [o for o in image_objects if not _has_roles(o)]
+    ids = tuple(id(o) for o in image_objects)
+    photos = _photos_among(image_objects, ids)
     if not photos:
         return image_objects
     check_colorizable(obj, category, photos[0])  # the object's checks; each photo's own are below, once
@@ -227,7 +228,7 @@ def resolve_parts(obj, category, image_objects, *, classifiers=None) -> list:
     seg, _ = segment.segment_object(obj, category, classifiers=classifiers)
     # A recommendation resolves a node's states several times (the MRF, the ranking, the write): the same
     # segmentation and the same image objects give the same list, kept with them so their ids are theirs.
-    key = (id(seg), category, tuple(id(o) for o in image_objects))
+    key = (id(seg), category, ids)
     found = _resolved_memo.get(key)
     if found is not None and found[0] is seg and all(a is b for a, b in zip(found[1], image_objects)):
         return list(found[2])
@@ -245,6 +246,19 @@ def resolve_parts(obj, category, image_objects, *, classifiers=None) -> list:
 
 RESOLVED_CAPACITY = 64
 _resolved_memo: OrderedDict = OrderedDict()
+_photos_memo: OrderedDict = OrderedDict()
+
+
+def _photos_among(image_objects, ids) -> list:
+    """The photo image objects (parts without roles) among these, remembered per list of objects (`ids`,
+    the objects kept in the entry so the ids are theirs): a recommendation asks for a category's some 300
+    states once per node and step."""
+    found = _photos_memo.get(ids)
+    if found is None or not all(a is b for a, b in zip(found[0], image_objects)):
+        found = _photos_memo[ids] = (tuple(image_objects), [o for o in image_objects if not _has_roles(o)])
+        while len(_photos_memo) > RESOLVED_CAPACITY:
+            _photos_memo.popitem(last=False)
+    return found[1]
 
 
 def _photo_match_inputs(image_object) -> list:

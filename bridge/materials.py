@@ -605,12 +605,18 @@ def _same_geometry(a, b) -> bool:
 
 
 def purge_unused_swatch_materials():
-    """Remove swatch materials (and their images) that nothing uses any more."""
+    """Remove swatch materials (and their images) that nothing uses any more.
+
+    All at once (bpy.data.batch_remove): removing datablocks one by one looks
+    through the whole file for their users each time, some 2 ms a material.
+    """
     if _checked is not None:
         _checked.clear()  # it may remove checked images
-    for mat in [m for m in bpy.data.materials if MATERIAL_KEY in m and m.users == 0]:
-        images = [image for image in _images_of(mat) if image]
-        bpy.data.materials.remove(mat)
-        for image in images:
-            if image.users == 0:
-                bpy.data.images.remove(image)
+    unused = [m for m in bpy.data.materials if MATERIAL_KEY in m and m.users == 0]
+    if not unused:
+        return
+    images = list({image.as_pointer(): image for mat in unused for image in _images_of(mat) if image}.values())
+    bpy.data.batch_remove(unused)
+    orphans = [image for image in images if image.users == 0]
+    if orphans:
+        bpy.data.batch_remove(orphans)

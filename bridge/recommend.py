@@ -357,13 +357,15 @@ def build_problem(nodes, theme, *, db, model, objects=None, library=None, beta: 
     resolved = ()
     if strength > 0:
         adapter = adapter_of(db, library)
-        theme_palettes, resolved, adapted = [], [], {}
+        theme_palettes, resolved, adapted, states_of = [], [], {}, {}
         for i, node in enumerate(nodes):
             if i in core_locks:
                 theme_palettes.append(None)  # kept as it is: E_C of what it shows
                 resolved.append({})
                 continue
-            states = sorted(db.of_category(node.category), key=lambda o: o.id)
+            if node.category not in states_of:  # once per category: a room has a dozen chairs
+                states_of[node.category] = sorted(db.of_category(node.category), key=lambda o: o.id)
+            states = states_of[node.category]
             on_mesh = resolved_states((objects or {}).get(node.name), node.category, states)
             resolved.append({o.id: o for o, stored in zip(on_mesh, states) if o is not stored})
             # Nodes of one category on one mesh (a room's chairs) share their states' palettes.

@@ -564,7 +564,8 @@ class Adapter:
             self._layouts[_key(o)] = (o, lay)
 
     def _batch(self, image_objects) -> tuple:
-        key = tuple(_key(o) for o in image_objects)
+        # By the objects themselves, kept in the entry (so their ids are theirs): cheaper than their _keys.
+        key = tuple(id(o) for o in image_objects)
         found = self._batches.get(key)
         if found is None or any(a is not b for a, b in zip(found[0], image_objects)):
             self._recall_layouts(image_objects)

@@ -167,3 +167,27 @@ def test_a_recommend_checks_each_swatch_file_once_and_the_next_sees_it_changed(b
         image.pixels.foreach_get(pixels)
         assert abs(pixels.reshape(-1, image.channels)[:, :3].mean() - expected) < 0.02
     assert {m for m in now if _file_of(m) != path} == kept  # the unchanged files' materials, reused
+
+
+def test_the_purge_removes_the_unused_swatch_materials_and_only_their_unused_images(empty_scene):
+    """purge_unused_swatch_materials removes them all at once: the same ones as one by one."""
+    from furniture_colorizer.bridge import library
+
+    one_per_file = list({str(s.image_path): s for s in library.get_library().swatches}.values())
+    shared, alone, worn_one = one_per_file[:3]
+    plain = materials.swatch_material(shared)
+    tinted = materials.swatch_material(shared, tint=(0.5, 0.4, 0.3))  # one image, two materials
+    lonely = materials.swatch_material(alone)
+    worn = materials.swatch_material(worn_one)
+    mesh = bpy.data.meshes.new("wearer")
+    mesh.materials.append(worn)
+    kept_image = _image_of(lonely)
+    kept_image.use_fake_user = True  # the user keeps it
+    user_material = bpy.data.materials.new("the user's own, unused")
+    names = {m.name for m in (plain, tinted, lonely)}
+    images = {_image_of(plain).name}
+    materials.purge_unused_swatch_materials()
+    assert not names & {m.name for m in bpy.data.materials}
+    assert worn.name in bpy.data.materials and user_material.name in bpy.data.materials
+    assert not images & {i.name for i in bpy.data.images}  # its two materials gone, nobody uses it
+    assert kept_image.name in bpy.data.images and _image_of(worn).name in bpy.data.images
