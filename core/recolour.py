@@ -288,6 +288,19 @@ def own_colour(swatch_palette, gamut: Gamut | None) -> tuple:
 
 
 _OWN_COLOURS: dict = {}
+_TARGET_LABS: dict = {}
+
+
+def _target_lab(target: np.ndarray) -> np.ndarray:
+    """srgb_to_lab of a target colour, read-only, remembered by its value: each of a part's swatches meets it."""
+    key = (target.shape, target.tobytes())
+    found = _TARGET_LABS.get(key)
+    if found is None:
+        if len(_TARGET_LABS) >= _NATURAL_TINTS_MAX:
+            _TARGET_LABS.clear()
+        found = _TARGET_LABS[key] = srgb_to_lab(target)
+        found.setflags(write=False)
+    return found
 
 
 def _own_colour(key, swatch_palette, gamut: Gamut | None) -> tuple:
@@ -314,7 +327,7 @@ def natural_tint_of(swatch_palette, target, gamut: Gamut | None, own=None):
     own: the swatch's own_colour, when the caller has it.
     """
     start, own = own_colour(swatch_palette, gamut) if own is None else own
-    goal = srgb_to_lab(np.asarray(target, dtype=np.float64))
+    goal = _target_lab(np.asarray(target, dtype=np.float64))
     shift = goal - own
     size = float(np.linalg.norm(shift))
     if size > MAX_NATURAL_SHIFT:

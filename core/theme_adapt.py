@@ -334,11 +334,23 @@ def transfer_to(sources: np.ndarray, picked: np.ndarray, strength: float) -> Tra
     return Transfer(targets[:, 1:] - sources[:, 1:], curve_x, curve_y, targets, offset)
 
 
+_THEME_LABS: dict = {}
+
+
 def theme_lab(theme) -> np.ndarray:
+    """The theme in CIELAB, read-only: remembered by its colours, since every state adapted toward one
+    theme converts it."""
     arr = np.asarray(theme, dtype=np.float64)
     if arr.shape != (PALETTE_SIZE, 3) or not np.all(np.isfinite(arr)) or arr.min() < 0 or arr.max() > 1:
         raise ThemeAdaptError(f"a theme is {PALETTE_SIZE} sRGB colours in 0..1, got an array of shape {arr.shape}")
-    return srgb_to_lab(arr)
+    key = arr.tobytes()
+    found = _THEME_LABS.get(key)
+    if found is None:
+        if len(_THEME_LABS) >= 256:
+            _THEME_LABS.clear()
+        found = _THEME_LABS[key] = srgb_to_lab(arr)
+        found.setflags(write=False)
+    return found
 
 
 def _transfer_of(lay: Layout, theme, strength: float, picked) -> Transfer:

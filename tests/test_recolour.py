@@ -149,3 +149,22 @@ def test_retexture_recolours_to_the_theme_and_keeps_natural_groups_natural(lib):
             assert choice.match.distance < choice.match.raw_distance
         elif choice.tint is not None:
             assert in_natural_gamut(choice.group.category, choice.tint, lib)
+
+
+def test_remembered_natural_tints_are_the_ones_computed_afresh(lib):
+    """natural_tint keeps what does not depend on the target (a swatch's own colour in its gamut) and a
+    target's CIELAB: the tints are those natural_tint_of computes from nothing, for new targets too, and a
+    swatch palette changed is another swatch."""
+    rng = np.random.default_rng(7)
+    swatches = [lib.top_matches(np.tile(t, (5, 1)), "wood", m=3) for t in rng.random((4, 3))]
+    for target in rng.random((6, 3)):
+        for match in (m for found in swatches for m in found):
+            gamut = lib.gamut("wood")
+            remembered = recolour.natural_tint(match.swatch.palette, target, gamut)
+            afresh = recolour.natural_tint_of(match.swatch.palette, target, gamut)
+            assert (remembered is None and afresh is None) or np.array_equal(remembered, afresh)
+    palette = swatches[0][0].swatch.palette
+    darker = Palette(np.asarray(palette.colors) * 0.5, np.asarray(palette.weights))
+    target = np.array([0.8, 0.6, 0.4])
+    assert np.array_equal(recolour.natural_tint(darker, target, lib.gamut("wood")),
+                          recolour.natural_tint_of(darker, target, lib.gamut("wood")))

@@ -471,3 +471,13 @@ def test_a_tier_stays_one_to_one_when_an_object_pins_one_of_its_groups(db):
     assert pinned_light == darkest and pinned_dark == darkest
     second_tier = [pinned_dark] + index[6:]
     assert len(set(second_tier)) == 5, second_tier
+
+
+def test_a_theme_in_cielab_is_remembered_by_its_colours():
+    for theme in THEMES:
+        got = ta.theme_lab(theme)
+        assert np.array_equal(got, srgb_to_lab(np.asarray(theme, dtype=np.float64))) and not got.flags.writeable
+        assert ta.theme_lab(np.array(theme)) is got
+    changed = np.array(THEMES[0], dtype=np.float64)
+    changed[2] = [0.1, 0.9, 0.3]
+    assert np.array_equal(ta.theme_lab(changed), srgb_to_lab(changed))
