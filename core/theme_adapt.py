@@ -334,11 +334,23 @@ def transfer_to(sources: np.ndarray, picked: np.ndarray, strength: float) -> Tra
     return Transfer(targets[:, 1:] - sources[:, 1:], curve_x, curve_y, targets, offset)
 
 
+_THEME_LABS: dict = {}
+
+
 def theme_lab(theme) -> np.ndarray:
+    """The theme in CIELAB, read-only: remembered by its colours, since every state adapted toward one
+    theme converts it."""
     arr = np.asarray(theme, dtype=np.float64)
     if arr.shape != (PALETTE_SIZE, 3) or not np.all(np.isfinite(arr)) or arr.min() < 0 or arr.max() > 1:
         raise ThemeAdaptError(f"a theme is {PALETTE_SIZE} sRGB colours in 0..1, got an array of shape {arr.shape}")
-    return srgb_to_lab(arr)
+    key = arr.tobytes()
+    found = _THEME_LABS.get(key)
+    if found is None:
+        if len(_THEME_LABS) >= 256:
+            _THEME_LABS.clear()
+        found = _THEME_LABS[key] = srgb_to_lab(arr)
+        found.setflags(write=False)
+    return found
 
 
 def _transfer_of(lay: Layout, theme, strength: float, picked) -> Transfer:
@@ -514,6 +526,9 @@ def _key(image_object) -> tuple:
     return image_object.id, tuple(p.roles for p in image_object.parts)
 
 
+ROOM_CAPACITY = 4096  # adapted palettes and image objects an Adapter keeps of rooms
+
+
 class Adapter:
     """Adapted palettes of many image objects under one theme, with their layouts remembered.
 
@@ -530,7 +545,8 @@ class Adapter:
         self.store = store        # a core.array_store.ArrayStore: a batch's layouts kept across sessions
         self._layouts: dict = {}
         self._batches: dict = {}
-        self._room: dict = {}
+        self._room: dict = {}          # room_palettes' palettes
+        self._room_objects: dict = {}  # room()'s adapted image objects
 
     def layout(self, image_object) -> Layout:
         key = _key(image_object)
@@ -560,7 +576,8 @@ class Adapter:
             self._layouts[_key(o)] = (o, lay)
 
     def _batch(self, image_objects) -> tuple:
-        key = tuple(_key(o) for o in image_objects)
+        # By the objects themselves, kept in the entry (so their ids are theirs): cheaper than their _keys.
+        key = tuple(id(o) for o in image_objects)
         found = self._batches.get(key)
         if found is None or any(a is not b for a, b in zip(found[0], image_objects)):
             self._recall_layouts(image_objects)
@@ -629,28 +646,40 @@ class Adapter:
 
     def room(self, image_objects, weights, theme, strength: float) -> list:
         """The image objects of a room adapted together: assign_room's colours, then each adapted to them."""
-        lays = [self.layout(o) for o in image_objects]
-        picked = room_assignment(image_objects, weights, theme, lays, self.gamut_of)
-        return [adapt_image_object(o, theme, strength, lay, p, self.gamut_of, q)
-                for o, lay, (p, q) in zip(image_objects, lays, picked)]
+        out = []
+        for o, lay, p, q, key in self._room_picks(image_objects, weights, theme, strength):
+            # Copies of one model (a dining room's chairs) take one image object and its colours: adapted once.
+            out.append(self._remembered(self._room_objects, key, adapt_image_object, o, theme, strength, lay, p,
+                                        self.gamut_of, q))
+        return out
 
     def room_palettes(self, image_objects, weights, theme, strength: float) -> list:
         """The (5, 3) sRGB palettes room() gives the image objects (what E_D and E_C of the room should see)."""
+        out = []
+        for o, lay, p, q, key in self._room_picks(image_objects, weights, theme, strength):
+            # The samples of one recommendation share most objects and their colours: adapted once each.
+            out.append(self._remembered(self._room, key, adapt_palette, o, theme, strength, lay, p, self.gamut_of, q))
+        return out
+
+    def _room_picks(self, image_objects, weights, theme, strength: float) -> list:
+        """Per image object (object, layout, picked, natural picked, key): room_assignment's colours, and the
+        key of all its adaptation to them reads but the layout (the object's own)."""
+        strength = check_strength(strength)
         lays = [self.layout(o) for o in image_objects]
         picked = room_assignment(image_objects, weights, theme, lays, self.gamut_of)
         theme_key = np.asarray(theme, dtype=np.float64).tobytes()
-        out = []
-        for o, lay, (p, q) in zip(image_objects, lays, picked):
-            # The samples of one recommendation share most objects and their colours: adapted once each.
-            key = (_key(o), float(strength), theme_key, np.asarray(p).tobytes(), np.asarray(q).tobytes())
-            found = self._room.get(key)
-            if found is None or found[0] is not o:
-                if len(self._room) >= 4096:
-                    self._room.clear()
-                found = (o, adapt_palette(o, theme, strength, lay, p, self.gamut_of, q))
-                self._room[key] = found
-            out.append(found[1])
-        return out
+        return [(o, lay, p, q, (_key(o), strength, theme_key, np.asarray(p).tobytes(), np.asarray(q).tobytes()))
+                for o, lay, (p, q) in zip(image_objects, lays, picked)]
+
+    @staticmethod
+    def _remembered(memo: dict, key, adapt, image_object, *args):
+        """adapt(image_object, *args), kept in `memo` by key with the object (so its id is not another's)."""
+        found = memo.get(key)
+        if found is None or found[0] is not image_object:
+            if len(memo) >= ROOM_CAPACITY:
+                memo.clear()
+            found = memo[key] = (image_object, adapt(image_object, *args))
+        return found[1]
 
 
 # ---------------------------------------------------------------- a room
