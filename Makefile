@@ -204,6 +204,11 @@ report: setup
 # Every image the README shows, rebuilt from the shipped samples (small Cycles renders; the commands are the
 # ones printed under the images).
 DOCS_IMAGES := docs/images
+# The pictures of docs/conventions.md, from the labelled libraries.
+.PHONY: docs-conventions
+docs-conventions: setup models
+	$(DEV).build.convention_sheets --out $(DOCS_IMAGES)
+
 .PHONY: docs-images
 docs-images: setup
 	$(DEV).demo --out $(DOCS_IMAGES)/demo.png --before

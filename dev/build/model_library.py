@@ -1158,50 +1158,69 @@ def render_contact_sheets(out: Path, records: list, sheet_dir: Path, cell: int =
                           log=print) -> list:
     """Per category a PNG: each model's role colours beside the designer's colours, its id and index below."""
     import bpy  # only here: the build itself needs no Blender
-    from PIL import Image, ImageDraw, ImageFont
 
     sheet_dir.mkdir(parents=True, exist_ok=True)
-    font = ImageFont.load_default(size=11)
     renderer = _Renderer(bpy, cell)
     by_category = defaultdict(list)
     for record in records:
         by_category[record["category"]].append(record)
     written = []
     for category in sorted(by_category):
-        models = sorted(by_category[category], key=lambda r: r["id"])
-        vocabulary = roles.category(category).roles
-        legend_h, label_h = 28, 26
-        rows = (len(models) + columns - 1) // columns
-        sheet = Image.new("RGB", (columns * 2 * cell, legend_h + rows * (cell + label_h)), "white")
-        draw = ImageDraw.Draw(sheet)
-        x = 6
-        for role in vocabulary:
-            draw.rectangle([x, 8, x + 14, 22], fill=ROLE_COLOURS[role], outline="black")
-            draw.text((x + 18, 9), role, fill="black", font=font)
-            x += 30 + int(draw.textlength(role, font=font))
-        draw.text((x + 10, 9), f"{category}: {len(models)} models (left: roles, right: designer's materials)",
-                  fill="black", font=font)
-        for k, record in enumerate(models):
-            data = np.load(out / f"{record['id']}.npz", allow_pickle=False)
-            role_colours = [_srgb_to_linear(ROLE_COLOURS[r]) for r in vocabulary]
-            kd = [tuple(m["kd"]) for m in record["materials"]]
-            pair = renderer.render_pair(data["vertices"], data["triangles"],
-                                        (data["component_role"][data["tri_component"]], role_colours),
-                                        (data["tri_material"], kd))
-            col, row = k % columns, k // columns
-            x0, y0 = col * 2 * cell, legend_h + row * (cell + label_h)
-            sheet.paste(pair, (x0, y0), pair)
-            draw.rectangle([x0, y0, x0 + 2 * cell - 1, y0 + cell + label_h - 1], outline="#cccccc")
-            tag = "T " if record["split"] == "test" else ""
-            draw.text((x0 + 4, y0 + cell + 1), f"{tag}{record['id'].removeprefix('sh3d-')}", fill="black", font=font)
-            draw.text((x0 + 4, y0 + cell + 13), f"{record['n_components']} comp, {record['catalog_name']}"[:52],
-                      fill="#555555", font=font)
+        models = [(out, r) for r in sorted(by_category[category], key=lambda r: r["id"])]
+        title = f"{category}: {len(models)} models (left: roles, right: designer's materials)"
+        sheet = contact_sheet(renderer, models, roles.category(category).roles, title, cell, columns)
         path = sheet_dir / f"{category}.png"
         with replacing(path) as tmp:
             sheet.save(tmp)
         written.append(path)
         log(f"contact sheet {path} ({len(models)} models)")
     return written
+
+
+def contact_sheet(renderer, models: list, vocabulary: tuple, title: str, cell: int, columns: int):
+    """One sheet (a PIL image) of (library folder, record) pairs: a legend of `vocabulary`, then a cell per model."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    font = ImageFont.load_default(size=11)
+    width, label_h = columns * 2 * cell, 26
+    # The legend, then the title, in lines as wide as the sheet: (x, line) of each entry.
+    measure = ImageDraw.Draw(Image.new("RGB", (1, 1)))
+    entries = [(role, 30 + int(measure.textlength(role, font=font))) for role in vocabulary]
+    entries.append((None, 20 + int(measure.textlength(title, font=font))))
+    places, x, line = [], 6, 0
+    for _, w in entries:
+        if x > 6 and x + w > width:
+            x, line = 6, line + 1
+        places.append((x, line))
+        x += w
+    legend_h = 28 + 20 * line
+    rows = (len(models) + columns - 1) // columns
+    sheet = Image.new("RGB", (width, legend_h + rows * (cell + label_h)), "white")
+    draw = ImageDraw.Draw(sheet)
+    for (role, _), (x, line) in zip(entries, places):
+        y = 8 + 20 * line
+        if role is None:
+            draw.text((x + 4, y + 1), title, fill="black", font=font)
+        else:
+            draw.rectangle([x, y, x + 14, y + 14], fill=ROLE_COLOURS[role], outline="black")
+            draw.text((x + 18, y + 1), role, fill="black", font=font)
+    for k, (folder, record) in enumerate(models):
+        names = roles.category(record["category"]).roles
+        with np.load(folder / f"{record['id']}.npz", allow_pickle=False) as data:
+            role_colours = [_srgb_to_linear(ROLE_COLOURS[r]) for r in names]
+            kd = [tuple(m["kd"]) for m in record["materials"]]
+            pair = renderer.render_pair(data["vertices"], data["triangles"],
+                                        (data["component_role"][data["tri_component"]], role_colours),
+                                        (data["tri_material"], kd))
+        col, row = k % columns, k // columns
+        x0, y0 = col * 2 * cell, legend_h + row * (cell + label_h)
+        sheet.paste(pair, (x0, y0), pair)
+        draw.rectangle([x0, y0, x0 + 2 * cell - 1, y0 + cell + label_h - 1], outline="#cccccc")
+        tag = "T " if record["split"] == "test" else ""
+        draw.text((x0 + 4, y0 + cell + 1), f"{tag}{record['id'].removeprefix('sh3d-')}", fill="black", font=font)
+        draw.text((x0 + 4, y0 + cell + 13), f"{record['n_components']} comp, {record['catalog_name']}"[:52],
+                  fill="#555555", font=font)
+    return sheet
 
 
 class _Renderer:
