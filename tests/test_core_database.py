@@ -54,6 +54,16 @@ def test_photo_objects_keep_no_photo(shipped):
         assert Path(obj.origin.get("photo") or "x").name not in shipped_files
 
 
+def test_every_rendered_model_is_credited_and_the_outside_rugs_have_a_border(shipped):
+    credits = (DATABASE / "ATTRIBUTION.md").read_text()
+    renders = [o for o in shipped.image_objects.values() if o.source == "render"]
+    assert all(f"| {o.origin['model']} |" in credits for o in renders)
+    # The rugs from outside Sweet Home 3D have no library model and no split, and a field and a border.
+    outside = [o for o in renders if o.origin["model"] not in shipped.models]
+    assert outside and all(o.category == "rug" and o.split is None and o.licence == "CC0-1.0" for o in outside)
+    assert all([p.roles for p in o.parts] == [("rug",), ("border",)] for o in outside)
+
+
 @pytest.fixture
 def copy(tmp_path):
     for name in FILES:

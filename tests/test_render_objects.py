@@ -160,3 +160,36 @@ def test_obj_reader_gives_texture_coordinates_per_triangle_corner():
     assert mesh.triangles.tolist() == [[0, 1, 2], [0, 2, 3], [0, 1, 2], [0, 1, 2], [0, 1, 2]]
     assert mesh.tri_texcoords.tolist() == [[0, 1, 2], [0, 2, 3], [-1, -1, -1], [0, 1, 2], [-1, 1, -1]]
     assert mesh.texcoords.tolist() == [[0, 0], [1, 0], [1, 1], [0, 1]] and mesh.n_texcoords == 4
+
+
+def test_a_face_given_twice_is_drawn_once(rendered):
+    # Both sides of a thin panel on the same corners render in black shards in Cycles; one of them goes.
+    record, _, _ = rendered
+    arrays = ro.load_arrays(MODELS / f"{record['id']}.npz", record)
+    n = len(arrays["triangles"])
+    twice = {**arrays, "triangles": np.concatenate([arrays["triangles"], arrays["triangles"][:5, ::-1]]),
+             **{k: np.concatenate([arrays[k], arrays[k][:5]]) for k in ("tri_component", "tri_material")}}
+    uv = np.arange((n + 5) * 6, dtype=np.float32).reshape(n + 5, 3, 2)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    model = ro.add_mesh(bpy, twice, uv)
+    kept, kept_uv, repeats = ro.without_repeated_faces(bpy, model, twice, uv)
+    assert repeats == 5 and "model" not in bpy.data.objects
+    for key in ("triangles", "tri_component", "tri_material"):
+        assert np.array_equal(kept[key], arrays[key])
+    assert np.array_equal(kept_uv, uv[:n])
+    again = ro.add_mesh(bpy, kept, kept_uv)
+    assert ro.without_repeated_faces(bpy, again, kept, kept_uv)[2] == 0
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+
+
+def test_the_outside_rugs_come_with_their_folder_and_creator(tmp_path):
+    source = paths.OUTSIDE_MODELS / "kenney_furniture_kit"
+    found = ro.outside_rugs(paths.OUTSIDE_MODELS)
+    assert [r["id"] for _, r in found] == list(ro.OUTSIDE_RUGS["kenney_furniture_kit"][1])
+    assert all(folder == source and r["creator"] == "Kenney" and r["category"] == "rug" for folder, r in found)
+    (tmp_path / "kenney_furniture_kit").mkdir()
+    index = json.loads((source / "index.json").read_text())
+    index["models"] = [m for m in index["models"] if m["id"] != "kenney-rugRound"]
+    (tmp_path / "kenney_furniture_kit" / "index.json").write_text(json.dumps(index))
+    with pytest.raises(SystemExit, match="error: .* has no kenney-rugRound"):
+        ro.outside_rugs(tmp_path)

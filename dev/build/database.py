@@ -7,7 +7,8 @@ Stages (each caches per item, so a rerun only redoes what changed and an
 interrupted build resumes where it stopped):
 
 1. dev.build.model_library   labelled Sweet Home 3D models (components, roles)
-2. dev.build.render_objects  image objects from renders of those models
+   dev.build.outside_models  labelled Kenney and Quaternius models (the rugs of step 2 come from there)
+2. dev.build.render_objects  image objects from renders of those models, and of a few outside rugs
 3. dev.build.photo_objects   image objects and scene records from real photos
 4. assembly (here)           the shipped database: JSON indexes, the image objects
                              as arrays (core/database_arrays.py), thumbnails,
@@ -95,8 +96,9 @@ def render_records(cache: Path, out: Path) -> list:
             if src.is_file():
                 thumb = f"thumbs/{r['id']}.jpg"
                 shutil.copyfile(src, out / thumb)
-        records.append({
-            "id": r["id"], "source": "render", "category": r["category"], "split": r.get("split"),
+        records.append({  # an outside model's views (render_objects.OUTSIDE_RUGS) have no split
+            "id": r["id"], "source": "render", "category": r["category"],
+            "split": r.get("split") if r.get("split") in ("train", "test") else None,
             "palette": r["palette"], "thumbnail": thumb, "licence": r.get("licence", ""),
             "origin": {"model": r.get("model"), "view": r.get("view"), "creator": r.get("creator")},
             "parts": [_part(p) for p in r["parts"]],
@@ -149,14 +151,23 @@ def model_records(cache: Path) -> tuple[list, dict]:
     return models, index
 
 
-def attribution(models: list) -> str:
+def attribution(models: list, renders: list) -> str:
+    """The credits: every labelled model, and the outside models that image objects were rendered from."""
+    known = {m["id"] for m in models}
+    outside = {r["origin"]["model"]: r for r in renders if r["origin"]["model"] not in known}
     lines = ["# Attribution", "",
              "The labelled models are Sweet Home 3D furniture (Debian package sweethome3d-furniture and the",
-             "application's default catalog). Image objects from renders derive from these models; CC-BY",
-             "models are credited here, as their licence asks.", "",
+             "application's default catalog). Image objects from renders derive from these models, and from",
+             "the few models from outside Sweet Home 3D listed below them; CC-BY models are credited here, as",
+             "their licence asks.", "",
              "| model | creator | licence |", "|---|---|---|"]
     for m in sorted(models, key=lambda m: m["id"]):
         lines.append(f"| {m['id']} | {m['creator'] or 'unknown'} | {m['licence']} |")
+    if outside:
+        lines += ["", "Rendered from models outside Sweet Home 3D (Kenney's Furniture Kit, <https://kenney.nl>):", "",
+                  "| model | creator | licence |", "|---|---|---|"]
+        for name, r in sorted(outside.items()):
+            lines.append(f"| {name} | {r['origin']['creator'] or 'unknown'} | {r['licence']} |")
     lines += ["", "Licences: CC0 1.0 <https://creativecommons.org/publicdomain/zero/1.0/>; CC-BY 3.0",
               "<https://creativecommons.org/licenses/by/3.0/>; GPL-2.0-or-later (Sweet Home 3D application).", "",
               "Image objects from photos are statistics (palettes, part areas and positions) derived from the",
@@ -184,7 +195,7 @@ def assemble(cache: Path, out: Path, textures: Path) -> dict:
                                                   "scene_records": scenes})
     write_json(out / "models.json", {"schema": "furniture_colorizer.models", "split": index.get("split"),
                                            "models": models})
-    write_text(out / "ATTRIBUTION.md", attribution(models))
+    write_text(out / "ATTRIBUTION.md", attribution(models, renders))
     if textures.resolve() != (out / "textures").resolve():
         if (out / "textures").exists():
             shutil.rmtree(out / "textures")
@@ -285,8 +296,11 @@ def main(argv=None):
     if not args.skip_stages:
         subprocess.run([str(FETCH_SH3D), args.sh3d], check=True)
         run_stage("model_library", "--sh3d", args.sh3d, "--out", str(cache / "models"), *quick)
+        outside = [] if args.quick else ["--outside", str(cache / "outside")]  # a quick build has no rugs
+        if outside:
+            run_stage("outside_models", "--out", str(cache / "outside"))
         run_stage("render_objects", "--models", str(cache / "models"), "--sh3d", args.sh3d,
-                  "--out", str(cache / "renders"), *quick)
+                  "--out", str(cache / "renders"), *quick, *outside)
         run_stage("photo_objects", "--photos", str(paths.PHOTOS), "--out", str(cache / "photos"), *quick)
     out.mkdir(parents=True, exist_ok=True)
     rep = assemble(cache, out, paths.DATABASE / "textures")

@@ -2,11 +2,13 @@
 
     .venv/bin/python -m dev.build.render_objects [--models .cache/fcol-database/models]
         [--sh3d .cache/sh3d] [--out .cache/fcol-database/renders] [--quick] [--limit N]
+        [--outside .cache/fcol-database/outside]
 
-Every labelled model of dev/build/model_library.py (train and test) is
+Every labelled model of dev/build/model_library.py (train and test), and the
+carpets of OUTSIDE_RUGS from dev/build/outside_models.py (--outside), is
 built in an empty Blender scene with its designer's materials (Kd colour, or
-the texture the Sweet Home 3D cache holds, opacity as alpha) and rendered
-from three viewpoints twice:
+the texture the Sweet Home 3D cache holds, opacity as alpha), one face of each
+pair given twice on the same corners, and rendered from four viewpoints twice:
 
   beauty  Cycles, small and denoised, neutral studio light, transparent film
   labels  Workbench, flat colour per role, no anti-aliasing: exact role masks
@@ -37,7 +39,7 @@ from PIL import Image
 from dev.args import Parser
 from dev.blender_output import quiet_stdout
 from dev.files import replacing, write_json
-from dev.paths import DATABASE_CACHE, MODELS, ROOT, SH3D
+from dev.paths import DATABASE_CACHE, MODELS, OUTSIDE_MODELS, ROOT, SH3D
 from furniture_colorizer.core import obj as objreader
 from furniture_colorizer.core import roles
 from furniture_colorizer.core.palette import PALETTE_SIZE, extract_palette
@@ -46,7 +48,7 @@ SCHEMA = "furniture_colorizer.render_objects"
 SCHEMA_VERSION = 1
 # Bump when what a model's renders or records hold changes (core/palette.py's
 # bytes and the settings below are part of the cache key already).
-RENDER_VERSION = "2"  # 2: parts by each role's main material
+RENDER_VERSION = "3"  # 2: parts by each role's main material; 3: a face given twice is drawn once
 SEED = 0
 
 RESOLUTION = 160  # square renders; about 60 x 60 object pixels at the least
@@ -59,6 +61,10 @@ FILL = 0.92  # share of the frame the bounding box may fill: bridge/label_views.
 VIEWS = (("front-left", -35.0, 18.0), ("front-right", 35.0, 18.0), ("high-three-quarter", -55.0, 40.0),
          ("front", 0.0, 25.0))
 QUICK_IDS = ("sh3d-blendswap-cc0-oakChair", "sh3d-blendswap-cc0-oakTable", "sh3d-blendswap-cc0-bed1")
+# Carpets from outside Sweet Home 3D (dev/build/outside_models.py, CC0): the library's one rug is a
+# tatami mat of one colour, these have a field and a border, so rugs can take two colours of a theme.
+# Their image objects have no split: no classifier or evaluation is trained or scored on them.
+OUTSIDE_RUGS = {"kenney_furniture_kit": ("Kenney", ("kenney-rugRectangle", "kenney-rugRound"))}
 DEFAULT_MTL = "jar/default_materials.mtl"  # the default catalog's built-in materials (model_library.py)
 
 # Label colours as 8-bit sRGB, far apart (>= 100 in some channel) so a pixel
@@ -183,6 +189,26 @@ def add_mesh(bpy, arrays: dict, uv: np.ndarray | None):
     obj = bpy.data.objects.new("model", mesh)
     bpy.context.scene.collection.objects.link(obj)
     return obj
+
+
+def without_repeated_faces(bpy, model, arrays: dict, uv: np.ndarray | None) -> tuple:
+    """(arrays, uv, count) without the faces that repeat another on the same corners; `model` goes if any did.
+
+    Cycles renders such a pair (both sides of a thin panel) in black shards, which would end up in
+    the palettes; the room builder keeps one face of each pair too (bridge/scene_builder).
+    """
+    from furniture_colorizer.bridge import scene_builder
+
+    repeats = scene_builder.coincident_faces(model.data)
+    if len(repeats) == 0:
+        return arrays, uv, 0
+    keep = np.ones(len(arrays["triangles"]), dtype=bool)
+    keep[repeats] = False
+    arrays = {**arrays, **{k: arrays[k][keep] for k in ("triangles", "tri_component", "tri_material")}}
+    mesh = model.data
+    bpy.data.objects.remove(model)
+    bpy.data.meshes.remove(mesh)
+    return arrays, (uv[keep] if uv is not None else None), int(len(repeats))
 
 
 def designer_material(bpy, sh3d: Path, m: dict, has_uv: bool, notes: list):
@@ -445,6 +471,10 @@ def render_model(bpy, record: dict, models: Path, sh3d: Path, out: Path) -> dict
     scene = bpy.context.scene
     setup_render(bpy, scene)
     model = add_mesh(bpy, arrays, uv)
+    arrays, uv, repeats = without_repeated_faces(bpy, model, arrays, uv)
+    if repeats:
+        model = add_mesh(bpy, arrays, uv)
+        notes.append(f"{repeats} faces given twice, drawn once")
     mesh = model.data
     for m in record["materials"] or [{"name": "default", "kd": [0.8, 0.8, 0.8]}]:
         mesh.materials.append(designer_material(bpy, sh3d, m, uv is not None, notes))
@@ -563,7 +593,23 @@ def summarise(objects: list, skips: list, models: list, seconds: float, cached: 
     }
 
 
-def build(models: Path, sh3d: Path, out: Path, quick: bool, limit: int | None, log=print) -> dict:
+def outside_rugs(outside: Path) -> list:
+    """(folder, record) of the OUTSIDE_RUGS, from the outside libraries' indexes, with their creator."""
+    found = []
+    for source, (creator, ids) in OUTSIDE_RUGS.items():
+        index = json.loads((outside / source / "index.json").read_text())
+        by_id = {r["id"]: r for r in index["models"]}
+        missing = [i for i in ids if i not in by_id]
+        if missing:
+            raise SystemExit(f"error: {outside / source / 'index.json'} has no {', '.join(missing)}: "
+                             f"run python -m dev.build.outside_models first")
+        found += [(outside / source, {**by_id[i], "creator": creator}) for i in ids]
+    return found
+
+
+def build(models: Path, sh3d: Path, out: Path, quick: bool, limit: int | None, log=print,
+          outside: Path | None = None) -> dict:
+    """Render the library's models, and the OUTSIDE_RUGS from `outside` when it is given."""
     import bpy
 
     start = time.time()
@@ -573,13 +619,14 @@ def build(models: Path, sh3d: Path, out: Path, quick: bool, limit: int | None, l
         records = [r for r in records if r["id"] in QUICK_IDS] or records[:3]
     if limit is not None:
         records = records[:limit]
+    jobs = [(models, r) for r in records] + (outside_rugs(outside) if outside is not None else [])
     for folder in ("views", "thumbs", "cache"):
         (out / folder).mkdir(parents=True, exist_ok=True)
     version = code_version()
     objects, skips, notes, rendered = [], [], {}, []
     cached = 0
-    for n, record in enumerate(records, 1):
-        result, hit = run_model(bpy, record, models, sh3d, out, version)
+    for n, (folder, record) in enumerate(jobs, 1):
+        result, hit = run_model(bpy, record, folder, sh3d, out, version)
         cached += hit
         objects += result["objects"]
         skips += [{**s, "model": record["id"], "category": record["category"]} for s in result["skips"]]
@@ -590,14 +637,14 @@ def build(models: Path, sh3d: Path, out: Path, quick: bool, limit: int | None, l
         if not hit:
             rendered.append(result["seconds"])
         elapsed = time.time() - start
-        left = (len(records) - n) * (np.mean(rendered) if rendered else 0.0)
+        left = (len(jobs) - n) * (np.mean(rendered) if rendered else 0.0)
         rate = n / elapsed * 60 if elapsed > 0 else 0.0
         took = "cache" if hit else f"{result['seconds']:.1f} s"
-        log(f"[{n}/{len(records)}] {record['id']}: {len(result['objects'])} views ({took}); "
+        log(f"[{n}/{len(jobs)}] {record['id']}: {len(result['objects'])} views ({took}); "
             f"{rate:.1f} models/min, ~{left / 60:.1f} min left")
     reset_scene(bpy)
     objects.sort(key=lambda o: o["id"])
-    summary = summarise(objects, skips, records, time.time() - start, cached, rendered)
+    summary = summarise(objects, skips, jobs, time.time() - start, cached, rendered)
     write_json(out / "image_objects.json", {
         "schema": SCHEMA,
         "schema_version": SCHEMA_VERSION,
@@ -624,9 +671,12 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=DATABASE_CACHE / "renders")
     parser.add_argument("--quick", action="store_true", help="render three models only")
     parser.add_argument("--limit", type=int, default=None, help="render the first N models only")
+    parser.add_argument("--outside", type=Path, default=OUTSIDE_MODELS,
+                        help="the outside libraries the rugs of OUTSIDE_RUGS come from (not with --quick or --limit)")
     args = parser.parse_args(argv)
+    outside = None if args.quick or args.limit is not None else args.outside.resolve()
     summary = build(args.models.resolve(), args.sh3d.resolve(), args.out.resolve(), args.quick, args.limit,
-                    log=lambda line: print(line, flush=True))
+                    log=lambda line: print(line, flush=True), outside=outside)
     print(json.dumps(summary, indent=1))
     return 0
 

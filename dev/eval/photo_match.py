@@ -357,7 +357,7 @@ def aligned_report(models: Path = CACHE / "models", train: int = 0, seed: int = 
     index = {m["id"]: m for m in json.loads((models / "index.json").read_text())["models"]}
     arrays, stats, cases = {}, {}, []
     for obj in objects:
-        if obj["source"] != "render" or len(obj["parts"]) < 2:
+        if obj["source"] != "render" or len(obj["parts"]) < 2 or obj["split"] is None:  # no split: an outside rug
             continue
         name = obj["origin"]["model"]
         if name not in arrays:
@@ -409,7 +409,8 @@ def main(argv=None) -> int:
     renders = ({o["id"]: o for o in json.loads(args.renders.read_text())["objects"]} if args.renders.is_file()
                else {})  # without the database's render records the parts' y_range comes from extent_y
     index = {m["id"]: m for m in json.loads((args.models / "index.json").read_text())["models"]}
-    wanted = [o for o in objects if o["source"] == "render" and len(o["parts"]) >= 2]
+    # Render objects with no split (render_objects.OUTSIDE_RUGS) have no model in the library.
+    wanted = [o for o in objects if o["source"] == "render" and len(o["parts"]) >= 2 and o["split"] is not None]
     missing_y_range = 0
     models, stats_cache, cases, camera_cases = {}, {}, [], []
     for obj in wanted:
