@@ -37,6 +37,9 @@ class Parser(argparse.ArgumentParser):
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
 
+    def parse_known_args(self, args=None, namespace=None):
+        return super().parse_known_args(joined_axes(sys.argv[1:] if args is None else args), namespace)
+
     def error(self, message):
         message = f"{message} (see {self.prog} --help)"
         print(f"error: {message}", file=sys.stderr)
@@ -71,6 +74,40 @@ def whole_number(minimum: int):
 
 positive = whole_number(1)
 non_negative = whole_number(0)
+
+
+def axis(value: str) -> str:
+    """A model file's axis: +x, -x, +y, -y, +z or -z (x, y, z mean +x, +y, +z)."""
+    from ..core import orientation
+
+    try:
+        return orientation.parse_axis(value, "")
+    except orientation.OrientationError as exc:
+        raise argparse.ArgumentTypeError(str(exc).replace("unknown  axis", "unknown axis")) from None
+
+
+AXIS_OPTIONS = ("--up", "--front")
+
+
+def joined_axes(argv) -> list:
+    """`--front -z` as `--front=-z`: argparse would read a value that starts with "-" as an option."""
+    argv, out, k = [str(a) for a in argv], [], 0
+    while k < len(argv):
+        if argv[k] in AXIS_OPTIONS and k + 1 < len(argv) and argv[k + 1].lower() in ("-x", "-y", "-z"):
+            out.append(f"{argv[k]}={argv[k + 1]}")
+            k += 2
+        else:
+            out.append(argv[k])
+            k += 1
+    return out
+
+
+def add_orientation_options(parser) -> None:
+    """--up and --front: which of the model file's axes points up and which way it faces (default: found)."""
+    parser.add_argument("--up", type=axis, help="the model file's up axis, +x .. -z (default: found from "
+                        "the shape and the category's usual size)")
+    parser.add_argument("--front", type=axis, help="the model file's axis its front faces along, +x .. -z, at "
+                        "right angles to the up axis (default: found from the shape)")
 
 
 def add_photo_options(parser) -> None:

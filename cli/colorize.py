@@ -3,15 +3,18 @@
     blender -b -c fcol_colorize ARGS                     (the installed extension)
     python cli/run.py fcol_colorize ARGS                 (a git checkout, the bpy module)
 
-    ARGS: (--model X.obj|.glb|.gltf|.fbx --category C [--unit U] [--up y|z] | --blend F.blend | --room scene.json)
+    ARGS: (--model X.obj|.glb|.gltf|.fbx --category C [--unit U] [--up AXIS] [--front AXIS]
+           | --blend F.blend | --room scene.json)
           (--image-object ID | --photo P.jpg | --scene-record ID) [--category C]
           [--confirm] [--box X Y W H]
           [--render out.png [--before]] [--save out.blend] [--seed N] [--random] [--color-space lab|rgb] [--json]
 
 --model imports one model file (OBJ, glTF or FBX, its material slots kept) as
 an object of category C; its unit (cm, m, mm,
-inch) and up axis are guessed from the category's usual size unless given,
-and the output says what was assumed. --blend and --room colorize the mesh
+inch) is guessed from the category's usual size, its up axis (+x .. -z) from
+the shape and that size, and the axis its front faces along from the shape
+(core/orientation.py), each unless given (--unit, --up, --front, the file's
+own axes), and the output says what was assumed. --blend and --room colorize the mesh
 objects of category C (the panel's, or the "fcol_category" property), or for
 --scene-record every object with a counterpart in the record. The actions
 are the app's (colorize by image, from photo, scene by example); --json
@@ -49,7 +52,7 @@ def parser():
     p.add_argument("--category", type=cli_args.furniture_category)
     cli_args.add_photo_options(p)
     p.add_argument("--unit", choices=("cm", "m", "mm", "inch"), help="the model file's unit (default: guessed)")
-    p.add_argument("--up", choices=("y", "z"), help="the model file's up axis (default: guessed)")
+    cli_args.add_orientation_options(p)
     p.add_argument("--render", type=Path)
     p.add_argument("--before", action="store_true", help="with --render, also render <name>_before.png first")
     p.add_argument("--save", type=Path)
@@ -114,7 +117,8 @@ def run(args) -> dict:
         writable.check_writable(before, "--before")
     start = time.perf_counter()
     options = cli_args.options_from(args)
-    loaded = scene.load(args.model or args.blend or args.room, category=args.category, unit=args.unit, up=args.up)
+    loaded = scene.load(args.model or args.blend or args.room, category=args.category, unit=args.unit, up=args.up,
+                        front=args.front)
     objects = targets(args, loaded)
     extra = {"scene": loaded.as_json(), "load_s": round(time.perf_counter() - start, 3)}
     with tempfile.TemporaryDirectory(prefix="fcol-before-") as held:

@@ -17,7 +17,7 @@ from mathutils import Matrix
 
 from ..bridge import colorization, scene_builder
 from ..core import obj as objreader
-from ..core import roles, units
+from ..core import orientation, roles, units
 from ..core.errors import ColorizerError
 from .output import stdout_to_stderr
 
@@ -28,8 +28,10 @@ Y_UP_TO_Z_UP = Matrix(((1, 0, 0, 0), (0, 0, 1, 0), (0, -1, 0, 0), (0, 0, 0, 1)))
 
 
 MODEL_SUFFIXES = (".obj", ".glb", ".gltf", ".fbx")
-# (x, y, z) -> (x, -z, y): a model lying on its back because its file's up axis was Y turned upright.
-Y_UP_TO_UPRIGHT = Y_UP_TO_Z_UP.inverted()
+# What a file's axes mean when nothing else tells: an OBJ is Y-up facing +Z (Sweet Home 3D, the OBJ
+# convention); a glTF or FBX is as Blender's importer turned it, Z-up facing -Y.
+OBJ_CONVENTION = ("+y", "+z")
+IMPORTED_CONVENTION = (orientation.UP, orientation.FRONT)
 
 
 @dataclass
@@ -38,11 +40,14 @@ class Loaded:
     source: str
     units: units.UnitGuess | None = None        # a model file's unit and up axis, as assumed
     notes: list = field(default_factory=list)
+    orientation: orientation.Orientation | None = None  # a model file's up and front, as assumed
 
     def as_json(self) -> dict:
         out = {"source": self.source, "objects": sorted(o.name for o in self.objects)}
         if self.units is not None:
             out["units"] = self.units.as_json()
+        if self.orientation is not None:
+            out["orientation"] = self.orientation.as_json()
         return out
 
 
@@ -51,8 +56,13 @@ def reset() -> None:
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
 
 
-def load(path, *, category: str | None = None, unit: str | None = None, up: str | None = None) -> Loaded:
-    """A .blend, a scene.json / room.json, or a model file (.obj, .glb, .gltf, .fbx; it needs its category)."""
+def load(path, *, category: str | None = None, unit: str | None = None, up: str | None = None,
+         front: str | None = None) -> Loaded:
+    """A .blend, a scene.json / room.json, or a model file (.obj, .glb, .gltf, .fbx; it needs its category).
+
+    A model file's `up` and `front` are its own axes (+x .. -z; "y", "z" mean +y, +z): an OBJ's as
+    written, a glTF's or FBX's as Blender's importer holds them. Unset, they are found from the shape.
+    """
     path = Path(path)
     if not path.is_file():
         raise ColorizerError(f"no such file: {path}")
@@ -66,9 +76,9 @@ def load(path, *, category: str | None = None, unit: str | None = None, up: str 
             if category is None:
                 raise ColorizerError(f"{path.name}: a model file needs its category (--category)")
             if path.suffix.lower() == ".obj":
-                loaded = _model(path, category, unit, up)
+                loaded = _model(path, category, unit, up, front)
             else:
-                loaded = _imported_model(path, category, unit, up)
+                loaded = _imported_model(path, category, unit, up, front)
         else:
             raise ColorizerError(f"{path.name} is neither a .blend, a scene .json nor a model "
                                  f"({', '.join(MODEL_SUFFIXES)})")
@@ -109,7 +119,19 @@ def _description(path: Path) -> Loaded:
     return Loaded([o for o in objects if o.type == "MESH"], str(path))
 
 
-def _model(path: Path, category: str, unit: str | None, up: str | None) -> Loaded:
+def _pose(path: Path, vertices, triangles, category: str, unit, up, front, convention) -> tuple:
+    try:
+        return orientation.read_pose(vertices, triangles, category, unit=unit, up=up, front=front,
+                                     convention=convention)
+    except ColorizerError as exc:
+        raise ColorizerError(f"{path.name}: {exc}") from None
+
+
+def _turn(pose) -> Matrix:
+    return Matrix(pose.matrix.tolist()).to_4x4()
+
+
+def _model(path: Path, category: str, unit: str | None, up: str | None, front: str | None = None) -> Loaded:
     """One OBJ as one object of `category`, in metres and Z-up whatever the file's unit and axis."""
     try:
         mesh = objreader.read_obj(path)
@@ -117,31 +139,26 @@ def _model(path: Path, category: str, unit: str | None, up: str | None) -> Loade
         raise ColorizerError(f"{path.name} is not a readable OBJ file: {exc}") from None
     if len(mesh.vertices) == 0 or len(mesh.triangles) == 0:
         raise ColorizerError(f"{path.name} holds no faces")
-    try:
-        guess = units.guess(mesh.vertices.max(axis=0) - mesh.vertices.min(axis=0), category, unit=unit, up=up)
-    except ValueError as exc:
-        raise ColorizerError(f"{path.name}: {exc}") from None
+    pose, guess = _pose(path, mesh.vertices, mesh.triangles, category, unit, up, front, OBJ_CONVENTION)
     try:
         obj = scene_builder.import_obj_as_one(path, path.stem)
     except (ValueError, RuntimeError) as exc:
         raise ColorizerError(f"{path.name} cannot be imported: {exc}") from None
-    # The import assumed centimetres, Y-up; undo what the file is not.
-    correction = Matrix.Scale(guess.scale / IMPORT_SCALE, 4)
-    if guess.up == "z":
-        correction = correction @ Y_UP_TO_Z_UP
-    return _placed(obj, correction, category, path, guess)
+    # The import assumed centimetres, Y-up facing +Z: back to the file's own axes, then turned upright.
+    correction = Matrix.Scale(guess.scale / IMPORT_SCALE, 4) @ _turn(pose) @ Y_UP_TO_Z_UP
+    return _placed(obj, correction, category, path, guess, pose)
 
 
-def _placed(obj, correction: Matrix, category: str, path: Path, guess: units.UnitGuess) -> Loaded:
+def _placed(obj, correction: Matrix, category: str, path: Path, guess: units.UnitGuess, pose=None) -> Loaded:
     """The imported object corrected to metres and Z-up, standing on the ground, of `category`."""
     obj.data.transform(correction)
     scene_builder.stand_on_origin(obj)
     obj.fcol.category = category
     bpy.context.view_layer.update()
-    return Loaded([obj], str(path), guess)
+    return Loaded([obj], str(path), guess, orientation=pose)
 
 
-def _imported_model(path: Path, category: str, unit: str | None, up: str | None) -> Loaded:
+def _imported_model(path: Path, category: str, unit: str | None, up: str | None, front: str | None = None) -> Loaded:
     """A glTF or FBX model as one object of `category`, its material slots and UVs kept.
 
     Blender's importers already turn the file into Z-up metres by what the file
@@ -158,11 +175,9 @@ def _imported_model(path: Path, category: str, unit: str | None, up: str | None)
     co = np.empty(len(obj.data.vertices) * 3)
     obj.data.vertices.foreach_get("co", co)  # not obj.dimensions: that lags until the depsgraph updates
     co = co.reshape(-1, 3)
-    try:
-        guess = units.guess(co.max(axis=0) - co.min(axis=0), category, unit=unit, up=up or "z")
-    except ValueError as exc:
-        raise ColorizerError(f"{path.name}: {exc}") from None
-    correction = Matrix.Scale(guess.scale, 4)
-    if guess.up == "y":
-        correction = Y_UP_TO_UPRIGHT @ correction
-    return _placed(obj, correction, category, path, guess)
+    obj.data.calc_loop_triangles()
+    triangles = np.empty(len(obj.data.loop_triangles) * 3, dtype=np.int64)
+    obj.data.loop_triangles.foreach_get("vertices", triangles)
+    pose, guess = _pose(path, co, triangles.reshape(-1, 3), category, unit, up, front, IMPORTED_CONVENTION)
+    correction = _turn(pose) @ Matrix.Scale(guess.scale, 4)
+    return _placed(obj, correction, category, path, guess, pose)

@@ -1,6 +1,6 @@
 """fcol_segment: segment a furniture model (OBJ, glTF or FBX) into its parts.
 
-    blender -b -c fcol_segment MODEL --category chair [--image-object ID] [--unit U] [--up y|z] [--json]
+    blender -b -c fcol_segment MODEL --category chair [--image-object ID] [--unit U] [--up AXIS] [--front AXIS] [--json]
     python cli/run.py fcol_segment MODEL --category chair ...
 
 MODEL is what `fcol_colorize --model` reads: an OBJ (read directly with its
@@ -16,7 +16,10 @@ component holds most of the area, has that piece split by per-face labels:
 its pieces are listed as components), and what the file's materials told
 of each (core/evidence.py: a transparent or glass material is the role
 glass). --json prints all of it as one JSON object. Exit status 2 with one
-"error:" line for a file or a request that cannot be served; a .mtl or a
+"error:" line for a file or a request that cannot be served (an --up and
+--front along one axis too); the unit, up axis and front assumed are in the
+summary's first line and the JSON's "units" and "orientation" (--up and
+--front name the file's axes, as for fcol_colorize --model); a .mtl or a
 texture the file names but that is not there is a note, and the materials
 it would have defined say nothing.
 """
@@ -42,27 +45,27 @@ def parser():
     p.add_argument("--category", required=True, type=cli_args.furniture_category)
     p.add_argument("--image-object")
     p.add_argument("--unit", choices=("cm", "m", "mm", "inch"), help="the file's unit (default: guessed)")
-    p.add_argument("--up", choices=("y", "z"), help="the file's up axis (default: guessed)")
+    cli_args.add_orientation_options(p)
     p.add_argument("--json", action="store_true")
     p.add_argument("--database", type=Path, default=BUNDLED,
                    help="its segmentation/ has the classifiers, its face_labels/ those for single-piece meshes")
     return p
 
 
-def z_up_metres(vertices: np.ndarray, guess) -> np.ndarray:
-    v = np.asarray(vertices, dtype=np.float64) * guess.scale
-    if guess.up == "z":
-        return v
-    x, y, z = v.T
-    return np.stack([x, -z, y], axis=1)
+def z_up_metres(vertices: np.ndarray, guess, pose) -> np.ndarray:
+    """The file's vertices in metres, turned to Z up, facing -Y."""
+    from ..core import orientation
+
+    return orientation.upright(np.asarray(vertices, dtype=np.float64) * guess.scale, pose)
 
 
 def read_obj(args):
-    """(vertices Z-up in metres, triangles, file face of each triangle, face count, unit guess, evidence)."""
+    """(vertices Z-up in metres, triangles, file face of each triangle, face count, unit guess, evidence, pose)."""
     from ..core import evidence as model_evidence
     from ..core import obj as objreader
-    from ..core import units
+    from ..core import orientation
     from ..core.errors import ColorizerError
+    from .scene import OBJ_CONVENTION
 
     try:
         mesh = objreader.read_obj(args.model)
@@ -73,13 +76,14 @@ def read_obj(args):
     if mesh.mtl_errors:
         raise ColorizerError(f"{args.model.name}: {mesh.mtl_errors[0]}")
     try:
-        guess = units.guess(mesh.vertices.max(axis=0) - mesh.vertices.min(axis=0), args.category,
-                            unit=args.unit, up=args.up)
-    except ValueError as exc:
+        pose, guess = orientation.read_pose(mesh.vertices, mesh.triangles, args.category, unit=args.unit,
+                                            up=args.up, front=args.front, convention=OBJ_CONVENTION)
+    except ColorizerError as exc:
         raise ColorizerError(f"{args.model.name}: {exc}") from None
     reader = pixel_reader() if any(m.texture for m in mesh.materials) else None
     evidence = model_evidence.from_obj(mesh, args.model.parent, reader)
-    return z_up_metres(mesh.vertices, guess), mesh.triangles, mesh.tri_face, mesh.n_faces, guess, evidence
+    return (z_up_metres(mesh.vertices, guess, pose), mesh.triangles, mesh.tri_face, mesh.n_faces, guess, evidence,
+            pose)
 
 
 def pixel_reader():
@@ -113,12 +117,13 @@ def read_with_blender(args):
     from . import scene
 
     with registered_extension():
-        loaded = scene.load(args.model, category=args.category, unit=args.unit, up=args.up)
+        loaded = scene.load(args.model, category=args.category, unit=args.unit, up=args.up, front=args.front)
         obj = loaded.objects[0]
         vertices, triangles, tri_polygon = bridge_segment.triangles_of(obj)
         vertices = vertices + np.asarray(obj.matrix_world.translation)  # standing on the ground, as colorized
         evidence = bridge_evidence.object_evidence(obj, tri_polygon)
-        return vertices, triangles, tri_polygon.copy(), len(obj.data.polygons), loaded.units, evidence
+        return (vertices, triangles, tri_polygon.copy(), len(obj.data.polygons), loaded.units, evidence,
+                loaded.orientation)
 
 
 @contextmanager
@@ -150,9 +155,9 @@ def run(args) -> dict:
         raise ColorizerError(f"no such file: {args.model}")
     suffix = args.model.suffix.lower()
     if suffix == ".obj":
-        vertices, triangles, tri_face, n_faces, guess, evidence = read_obj(args)
+        vertices, triangles, tri_face, n_faces, guess, evidence, pose = read_obj(args)
     elif suffix in BLENDER_SUFFIXES:
-        vertices, triangles, tri_face, n_faces, guess, evidence = read_with_blender(args)
+        vertices, triangles, tri_face, n_faces, guess, evidence, pose = read_with_blender(args)
     else:
         raise ColorizerError(f"{args.model.name} is not a model file fcol_segment reads "
                              f"(.obj, {', '.join(BLENDER_SUFFIXES)})")
@@ -184,6 +189,7 @@ def run(args) -> dict:
     triangle_counts = np.bincount(result.tri_component, minlength=len(component_labels))
     return {
         "model": str(args.model), "category": args.category, "units": guess.as_json(),
+        "orientation": pose.as_json(),
         "image_object": image_object.id if image_object else None,
         "parts": ["+".join(p) for p in result.parts] if result.parts else None,
         "note": result.note, "faces": face_labels,

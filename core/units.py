@@ -110,3 +110,20 @@ def guess(extents, category: str, *, unit: str | None = None, up: str | None = N
     others = "; also plausible: " + ", ".join(f"{r.unit} {r.up.upper()}-up" for r in ties[1:]) if ambiguous else ""
     return UnitGuess(best.unit, best.up, "convention" if ambiguous else "size", ambiguous, best.dimensions,
                      f"{what}: {size}, a plausible {category}{others}")
+
+
+def up_misfits(extents, category: str, unit: str | None = None) -> dict:
+    """{axis: the category's size misfit of the best unit with that file axis up} for the six axes (+x .. -z).
+
+    What the size says of the up axis, for core/orientation.find; its sign
+    says nothing (a sofa is as tall upside down). All 0 for a category with
+    no usual size.
+    """
+    extents = [float(v) for v in extents]
+    out = {}
+    for k, letter in enumerate("xyz"):
+        across = [extents[i] for i in range(3) if i != k]
+        best = min(object_category.misfit(category, [v * UNITS[u] for v in (*across, extents[k])])
+                   for u in ([unit] if unit else UNIT_ORDER))
+        out["+" + letter] = out["-" + letter] = best
+    return out

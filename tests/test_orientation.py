@@ -1,0 +1,188 @@
+"""Which way a model stands and faces (core/orientation.py), on real models turned every way.
+
+The sample scenes' models are library models (Sweet Home 3D OBJ: centimetres,
+Y-up, facing +Z). Each is scaled to a unit box, so the category's usual size
+says nothing, and written as an OBJ turned to each of the 24 (up, front)
+pairs; what fcol_segment reads of it must be what it reads of the upright
+unit-box file: the same orientation (turned back), the same label on every
+face. The photo test does the same through fcol_colorize --photo.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from furniture_colorizer.core import obj as objreader
+from furniture_colorizer.core import orientation
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "samples" / "scenes" / "models"
+RUN = ROOT / "cli" / "run.py"
+# Models whose every turn is found (python -m dev.eval.orientation measures the rest of the library).
+TURNED = (("sofa2", "sofa"), ("plasticChair", "chair"), ("bed3", "bed"))
+
+
+def upright_unit_box(name: str) -> tuple:
+    """(vertices Z up facing -Y, longest side 1; triangles) of a sample model."""
+    mesh = objreader.read_obj(MODELS / name / f"{name}.obj")
+    x, y, z = np.asarray(mesh.vertices, dtype=np.float64).T
+    v = np.stack([x, -z, y], axis=1)  # Y-up facing +Z -> Z-up facing -Y
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    return (v - (lo + hi) / 2) / float((hi - lo).max()), mesh.triangles
+
+
+def write_obj(path: Path, vertices, triangles) -> Path:
+    lines = [f"v {a:.9g} {b:.9g} {c:.9g}" for a, b, c in vertices]
+    lines += [f"f {i + 1} {j + 1} {k + 1}" for i, j, k in triangles]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def as_file(vertices, up: str, front: str):
+    """The upright vertices as a file whose up axis is `up` and front `front` holds them."""
+    return vertices @ orientation.rotation(up, front)
+
+
+def segment(capfd, path: Path, category: str, *extra, json_out: bool = True) -> tuple:
+    from furniture_colorizer import cli
+
+    code = cli.HANDLERS["fcol_segment"]([str(path), "--category", category, *(["--json"] if json_out else []),
+                                         *map(str, extra)])
+    out, err = capfd.readouterr()
+    return code, out, err
+
+
+def test_every_turn_is_a_turn_of_a_box_onto_itself():
+    assert len(orientation.turns()) == 24
+    assert np.array_equal(orientation.rotation("+z", "-y"), np.eye(3))
+    for up, front in orientation.turns():
+        r = orientation.rotation(up, front)
+        assert np.isclose(np.linalg.det(r), 1.0)
+        assert np.array_equal(r @ orientation.AXES[up], [0, 0, 1]) and np.array_equal(r @ orientation.AXES[front],
+                                                                                      [0, -1, 0])
+
+
+def test_bad_axes_are_refused():
+    assert orientation.parse_axis("Y", "up") == "+y" and orientation.parse_axis(" -x", "front") == "-x"
+    for bad in ("w", "+", "xy", "", "++z"):
+        with pytest.raises(orientation.OrientationError, match="unknown up axis"):
+            orientation.parse_axis(bad, "up")
+    with pytest.raises(orientation.OrientationError, match="cannot lie along"):
+        orientation.rotation("+z", "-z")
+
+
+@pytest.mark.parametrize("name,category", TURNED)
+def test_a_unit_box_model_turned_every_way_gets_its_orientation_back(name, category):
+    vertices, triangles = upright_unit_box(name)
+    for up, front in orientation.turns():
+        found = orientation.find(as_file(vertices, up, front), triangles, category)
+        assert (found.up, found.front) == (up, front), (name, up, front, found.reason)
+        assert np.allclose(orientation.upright(as_file(vertices, up, front), found), vertices)
+
+
+def sample_categories() -> dict:
+    """{model name: category} of the sample scenes' models."""
+    found = {}
+    for scene in sorted((ROOT / "samples" / "scenes").glob("*/scene.json")):
+        for item in json.loads(scene.read_text(encoding="utf-8")).get("objects", []):
+            if "model" in item:
+                found[Path(item["model"]).stem] = item["category"]
+    return found
+
+
+def test_files_that_are_already_right_keep_their_convention():
+    """Every sample model as written (Sweet Home 3D: cm, Y-up, facing +Z) is read as that, with its unit."""
+    categories = sample_categories()
+    assert len(categories) >= 20
+    for path in sorted(MODELS.glob("*/*.obj")):
+        mesh = objreader.read_obj(path)
+        found, guess = orientation.read_pose(mesh.vertices, mesh.triangles, categories[path.stem],
+                                             convention=("+y", "+z"))
+        assert guess.unit == "cm" and guess.up == "y", (path.name, guess.reason)
+        assert (found.up, found.front, found.source) == ("+y", "+z", "convention"), (path.name, found.reason)
+
+
+@pytest.mark.parametrize("name,category", TURNED[:2])
+def test_fcol_segment_reads_a_turned_unit_box_file_as_the_upright_one(capfd, tmp_path, name, category):
+    vertices, triangles = upright_unit_box(name)
+    # the upright file as an OBJ holds it: Y-up, facing +Z
+    code, out, err = segment(capfd, write_obj(tmp_path / "upright.obj", as_file(vertices, "+y", "+z"), triangles),
+                             category)
+    assert code == 0, err
+    upright = json.loads(out)
+    assert (upright["orientation"]["up"], upright["orientation"]["front"]) == ("+y", "+z")
+    assert upright["units"]["up"] == "y"
+    fronts = {up: orientation.fronts_of(up) for up in orientation.AXES}
+    for k, up in enumerate(orientation.AXES):  # every up axis, the fronts in turn
+        front = fronts[up][k % 4]
+        code, out, err = segment(capfd, write_obj(tmp_path / f"turned{k}.obj", as_file(vertices, up, front),
+                                                  triangles), category)
+        assert code == 0, err
+        turned = json.loads(out)
+        assert (turned["orientation"]["up"], turned["orientation"]["front"]) == (up, front)
+        assert f"up {up}" in turned["units"]["reason"]
+        assert turned["faces"] == upright["faces"], (up, front)
+        assert turned["units"]["unit"] == upright["units"]["unit"]
+
+
+def test_up_and_front_given_are_taken_as_told(capfd, tmp_path):
+    vertices, triangles = upright_unit_box("sofa2")
+    path = write_obj(tmp_path / "sofa.obj", as_file(vertices, "+x", "-z"), triangles)
+    code, out, err = segment(capfd, path, "sofa", "--up", "+x", "--front", "-z")
+    assert code == 0, err
+    told = json.loads(out)["orientation"]
+    assert (told["up"], told["front"], told["source"]) == ("+x", "-z", "given")
+    code, out, err = segment(capfd, path, "sofa", "--up", "x")  # the front found for the up told
+    assert code == 0, err
+    assert (json.loads(out)["orientation"]["front"], json.loads(out)["orientation"]["up"]) == ("-z", "+x")
+
+
+@pytest.mark.parametrize("extra,message", [
+    (("--up", "w"), "unknown axis 'w'"),
+    (("--front", "+q"), "unknown axis '+q'"),
+    (("--up", "+z", "--front", "-z"), "cannot lie along the up axis"),
+    (("--up", "y", "--front", "y"), "cannot lie along the up axis"),
+])
+def test_bad_up_or_front_is_one_error_line_and_exit_2(capfd, tmp_path, extra, message):
+    vertices, triangles = upright_unit_box("plasticChair")
+    path = write_obj(tmp_path / "chair.obj", vertices, triangles)
+    before = path.read_bytes()
+    code, out, err = segment(capfd, path, "chair", *extra, json_out=False)
+    assert code == 2 and out == ""
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], err
+    assert path.read_bytes() == before
+
+
+def colorize(*args, timeout=300):
+    return subprocess.run([sys.executable, str(RUN), "fcol_colorize", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, cwd=ROOT)
+
+
+@pytest.mark.blender
+def test_a_turned_unit_box_file_takes_the_same_photo_colours(tmp_path):
+    pytest.importorskip("bpy")
+    vertices, triangles = upright_unit_box("sofa2")
+    upright = write_obj(tmp_path / "upright.obj", as_file(vertices, "+y", "+z"), triangles)
+    photo = tmp_path / "sofa.png"
+    proc = colorize("--model", MODELS / "sofa2" / "sofa2.obj", "--category", "sofa", "--image-object",
+                    "render-sh3d-blendswap-cc0-couch-v0", "--render", photo, "--resolution", "160", "160",
+                    "--render-samples", "4")
+    assert proc.returncode == 0 and photo.is_file(), proc.stderr[-2000:]
+
+    def colours(path):
+        proc = colorize("--model", path, "--category", "sofa", "--photo", photo, "--confirm", "--json")
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        out = json.loads(proc.stdout)
+        report = next(iter(out["reports"].values()))
+        return out, [(p["label"], p["swatch"]) for p in report["parts"]]
+
+    base_out, base = colours(upright)
+    for up, front in (("+x", "+y"), ("-z", "+x")):
+        out, found = colours(write_obj(tmp_path / f"turned{up}{front}.obj", as_file(vertices, up, front), triangles))
+        assert found == base, (up, front)
+        assert (out["scene"]["orientation"]["up"], out["scene"]["orientation"]["front"]) == (up, front)
