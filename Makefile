@@ -78,6 +78,7 @@ segmentation: models
 # Trains on the training models, scores the held-out ones: reports/segmentation.{json,svg}.
 eval-seg: models
 	$(DEV).eval.segmentation --check-reproducible
+	$(DEV).eval.orientation
 
 # Glass found where the model file marks it transparent, with and without the file's materials read, and
 # the cold cost of reading them: reports/evidence.json.

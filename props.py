@@ -297,6 +297,11 @@ def _colorized_by_set(self, value):
     self.colorized_by_raw = value
 
 
+# The object's own axes, for its Up and Front fields (bridge/segment.AXIS_OF reads them).
+AXIS_ITEMS = [("POS_X", "+X", ""), ("NEG_X", "-X", ""), ("POS_Y", "+Y", ""), ("NEG_Y", "-Y", ""),
+              ("POS_Z", "+Z", ""), ("NEG_Z", "-Z", "")]
+
+
 class FCOL_PG_object(bpy.types.PropertyGroup):
     slots: CollectionProperty(type=FCOL_PG_slot)
     originals: CollectionProperty(type=FCOL_PG_original_slot)
@@ -336,6 +341,17 @@ class FCOL_PG_object(bpy.types.PropertyGroup):
         get=_colorized_by_get,
         set=_colorized_by_set,
     )
+    up: EnumProperty(
+        name="Up", items=AXIS_ITEMS, default="POS_Z",
+        description="Which of the object's own axes points up (+Z as imported): the segmentation's heights and "
+                    "the photo fit's views follow it")
+    front: EnumProperty(
+        name="Front", items=AXIS_ITEMS, default="NEG_Y",
+        description="Which of the object's own axes its front faces along (-Y as imported), at right angles to "
+                    "Up: the photo fit's views are placed round it")
+    orientation_reason: StringProperty(
+        name="Orientation", description="What was assumed of the model file's unit, up axis and front when it was "
+                                        "loaded (the object was turned to stand on Z and face -Y)")
     photo_match_confidence: FloatProperty(
         name="Photo match confidence", default=-1.0, min=-1.0, max=1.0,
         description="How sure the match of a photo's parts to the object's parts is (-1: not after a photo)")

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core import evidence as model_evidence
-from ..core import roles, segmentation, single_piece
+from ..core import orientation, roles, segmentation, single_piece
 from ..core.face_labels import FaceLabelError
 from . import evidence as bridge_evidence
 from . import kept
@@ -160,14 +160,14 @@ def _with_evidence_of(result, digest: str, evidence):
     return replace(result, evidence=per_component)
 
 
-def _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers, evidence):
+def _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers, evidence, turn=None):
     """segmentation.segment of the mesh with the file's materials (`evidence`), or what an earlier session
     got of the same mesh and materials by classifier sets of the same files (kept on disk beside the
     feature cache, bridge/kept.py); sets not read from a folder (the fallback, a script's own) are not kept."""
     evidence = evidence if evidence.says_something else None  # as segmentation.segment reads it
     contents = (_content(classifiers), _content(face_classifiers))
     key = None
-    if None not in contents and category in roles.BY_NAME:
+    if None not in contents and category in roles.BY_NAME and turn is None:  # a turned object: not kept
         key = kept.segmentation_key(geometry.digest, scale, category, parts, *contents,
                                     "" if evidence is None else evidence.decision_digest())
         found = kept.store(kept.SEGMENTATIONS).get(key)
@@ -175,7 +175,8 @@ def _kept_or_segmented(geometry, scale, category, parts, classifiers, face_class
                   if found is not None else None)
         if result is not None:
             return result
-    result = segmentation.segment(geometry.vertices * scale, geometry.triangles, category, classifiers,
+    vertices = geometry.vertices * scale if turn is None else (geometry.vertices * scale) @ turn.T
+    result = segmentation.segment(vertices, geometry.triangles, category, classifiers,
                                   parts=parts, cache=feature_cache(), face_classifiers=face_classifiers,
                                   evidence=evidence)
     if key is not None:
@@ -193,15 +194,36 @@ def _scale(obj) -> np.ndarray:
     return np.array(obj.matrix_world.to_scale(), dtype=np.float64)
 
 
+# The panel's Up and Front fields (props.AXIS_ITEMS) as core/orientation's axes.
+AXIS_OF = {"POS_X": "+x", "NEG_X": "-x", "POS_Y": "+y", "NEG_Y": "-y", "POS_Z": "+z", "NEG_Z": "-z"}
+
+
+def object_turn(obj) -> np.ndarray | None:
+    """The turn from the object's own axes to Z up, facing -Y, by its Up and Front fields; None: none needed.
+
+    Raises core.orientation.OrientationError when the two lie along one axis.
+    """
+    state = getattr(obj, "fcol", None)
+    if state is None:
+        return None
+    up, front = AXIS_OF[state.up], AXIS_OF[state.front]
+    if (up, front) == (orientation.UP, orientation.FRONT):
+        return None
+    return orientation.rotation(up, front)
+
+
 def triangles_of(obj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(vertices scaled as the object shows them, triangles, polygon of each triangle).
 
-    The object's own frame (Z up, front -Y for imported furniture), scaled by
-    its scale but not rotated: a chair turned in the room is still a chair.
-    The triangles and polygons are shared, read-only arrays.
+    The object's own frame, scaled by its scale but not rotated (a chair
+    turned in the room is still a chair), then turned so that its Up field's
+    axis is Z and its Front field's is -Y (as imported: already so). The
+    triangles and polygons are shared, read-only arrays.
     """
     geometry = mesh_geometry(obj.data)
-    return geometry.vertices * _scale(obj), geometry.triangles, geometry.tri_polygon
+    vertices = geometry.vertices * _scale(obj)
+    turn = object_turn(obj)
+    return (vertices if turn is None else vertices @ turn.T), geometry.triangles, geometry.tri_polygon
 
 
 def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[segmentation.Segmentation, np.ndarray]:
@@ -213,17 +235,19 @@ def segment_object(obj, category: str, parts=None, classifiers=None) -> tuple[se
     """
     geometry = mesh_geometry(obj.data)
     scale = _scale(obj)
+    turn = object_turn(obj)
     classifiers = classifiers if classifiers is not None else get_classifiers()
     face_classifiers = get_face_classifiers()
     evidence = bridge_evidence.object_evidence(obj, geometry.tri_polygon)
-    key = (geometry.digest, scale.tobytes(), evidence.decision_digest(), category,
+    key = (geometry.digest, scale.tobytes(), None if turn is None else turn.tobytes(), evidence.decision_digest(),
+           category,
            None if parts is None else tuple(tuple(p) for p in parts), id(classifiers), id(face_classifiers))
     found = _segmentations.get(key)
     # The classifier sets are kept in the entry, so their ids cannot be another set's.
     if found is not None and found[0] is classifiers and found[1] is face_classifiers:
         _segmentations.move_to_end(key)
         return _with_evidence_of(found[2], found[4], evidence), found[3]
-    result = _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers, evidence)
+    result = _kept_or_segmented(geometry, scale, category, parts, classifiers, face_classifiers, evidence, turn)
     polygon_component = np.zeros(len(obj.data.polygons), dtype=np.int64)
     polygon_component[geometry.tri_polygon] = result.tri_component
     for array in (polygon_component, result.tri_component, result.component_area, result.role_scores,

@@ -154,6 +154,8 @@ def _placed(obj, correction: Matrix, category: str, path: Path, guess: units.Uni
     obj.data.transform(correction)
     scene_builder.stand_on_origin(obj)
     obj.fcol.category = category
+    if pose is not None:  # turned upright above: the object's own Up and Front are as imported
+        obj.fcol.orientation_reason = guess.reason
     bpy.context.view_layer.update()
     return Loaded([obj], str(path), guess, orientation=pose)
 

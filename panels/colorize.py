@@ -111,6 +111,11 @@ class FCOL_PT_object(SidebarTab, bpy.types.Panel):
         if state.category_reason:
             layout.label(text=("Set by hand" if state.category_by_user else state.category_reason), icon="INFO")
         row = layout.row(align=True)
+        row.prop(state, "up")
+        row.prop(state, "front")
+        if state.orientation_reason:
+            layout.label(text=state.orientation_reason, icon="ORIENTATION_GLOBAL")
+        row = layout.row(align=True)
         row.operator("fcol.guess_object_categories", icon="VIEWZOOM")
         row.operator("fcol.guess_object_categories", text="", icon="FILE_REFRESH").overwrite = True
 

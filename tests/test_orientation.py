@@ -179,7 +179,7 @@ def test_a_turned_unit_box_file_takes_the_same_photo_colours(tmp_path):
         assert proc.returncode == 0, proc.stderr[-2000:]
         out = json.loads(proc.stdout)
         report = next(iter(out["reports"].values()))
-        return out, [(p["label"], p["swatch"]) for p in report["parts"]]
+        return out, [(tuple(p["roles"]), p["swatch"]) for p in report["parts"]]
 
     base_out, base = colours(upright)
     for up, front in (("+x", "+y"), ("-z", "+x")):
