@@ -25,10 +25,11 @@ a unit-box file and a metre file read the same):
 
 The weights are per category on top of shared ones, fitted by logistic
 regression on the library's TRAIN models turned every way (`python -m
-dev.build.orientation`, database/orientation/scorer.json; its
-`measured` holds what `python -m dev.eval.orientation` found on models it
-never saw). Where a category's usual size is known and the file's unit is
-not in doubt the caller can add that as `size_misfit`.
+dev.build.orientation`, database/orientation/scorer.json; `python -m
+dev.eval.orientation` measures them on models they never saw, in
+reports/segmentation.json's `orientation`). Where the category has a usual
+size, what it says of each up axis is taken off its score (`size_misfit`,
+core/units.up_misfits): that helps files in a real unit, not unit boxes.
 
 The file's own convention (the turn an importer already applies) is kept
 unless another turn scores better by CONVENTION_MARGIN (FLIP_MARGIN to turn
@@ -228,7 +229,6 @@ class Scorer:
     categories: tuple        # the categories with weights of their own
     up: np.ndarray           # (1 + len(categories), n_up_features): shared weights, then each category's
     front: np.ndarray        # (1 + len(categories), n_front_features)
-    measured: dict
 
     @classmethod
     def load(cls, folder: Path = BUNDLED) -> "Scorer":
@@ -236,7 +236,7 @@ class Scorer:
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
             out = cls(tuple(data["categories"]), np.asarray(data["up"], dtype=np.float64),
-                      np.asarray(data["front"], dtype=np.float64), dict(data.get("measured", {})))
+                      np.asarray(data["front"], dtype=np.float64))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise OrientationError(f"no usable orientation scorer at {path}: {exc}") from None
         if out.up.shape[0] != len(out.categories) + 1 or out.front.shape[0] != len(out.categories) + 1:

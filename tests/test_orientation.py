@@ -178,11 +178,56 @@ def test_a_turned_unit_box_file_takes_the_same_photo_colours(tmp_path):
         proc = colorize("--model", path, "--category", "sofa", "--photo", photo, "--confirm", "--json")
         assert proc.returncode == 0, proc.stderr[-2000:]
         out = json.loads(proc.stdout)
-        report = next(iter(out["reports"].values()))
-        return out, [(tuple(p["roles"]), p["swatch"]) for p in report["parts"]]
+        (aligned,) = out["data"]["aligned"].values()
+        (report,) = out["reports"].values()
+        mean = {tuple(p["roles"]): np.mean([[int(c[k:k + 2], 16) for k in (1, 3, 5)] for c in p["reference_palette"]],
+                                           axis=0) for p in report["parts"]}
+        return out, aligned, mean
 
-    base_out, base = colours(upright)
+    _, base_view, base = colours(upright)
     for up, front in (("+x", "+y"), ("-z", "+x")):
-        out, found = colours(write_obj(tmp_path / f"turned{up}{front}.obj", as_file(vertices, up, front), triangles))
-        assert found == base, (up, front)
+        out, view, found = colours(write_obj(tmp_path / f"turned{up}{front}.obj", as_file(vertices, up, front),
+                                             triangles))
+        # the same view of the same outline, each role's pixels to within a few of the photo's (the turned
+        # mesh's float32 vertices differ by 1e-7, the renders by a pixel here and there)
+        assert (view["view"], round(view["iou"], 2)) == (base_view["view"], round(base_view["iou"], 2))
+        for role, count in base_view["role_pixels"].items():
+            assert abs(view["role_pixels"][role] - count) <= max(10, 0.01 * count), (up, front, role)
+        # the same colours per part: each part's palette within 3 of 255 per channel on average
+        assert found.keys() == base.keys()
+        for roles in base:
+            assert np.abs(found[roles] - base[roles]).max() <= 3.0, (up, front, roles)
         assert (out["scene"]["orientation"]["up"], out["scene"]["orientation"]["front"]) == (up, front)
+
+
+@pytest.mark.blender
+def test_an_objects_up_and_front_fields_turn_what_the_segmentation_and_photo_fit_see(empty_scene):
+    import bpy
+
+    from furniture_colorizer.bridge import segment as bridge_segment
+
+    vertices, triangles = upright_unit_box("plasticChair")
+
+    def chair(name, co):
+        mesh = bpy.data.meshes.new(name)
+        mesh.from_pydata(co.tolist(), [], np.asarray(triangles).tolist())
+        made = bpy.data.objects.new(name, mesh)
+        empty_scene.collection.objects.link(made)
+        made.fcol.category = "chair"
+        return made
+
+    standing = chair("standing", vertices)
+    obj = chair("turned", as_file(vertices, "+x", "+z"))
+    seen, _, _ = bridge_segment.triangles_of(obj)
+    assert np.allclose(seen, as_file(vertices, "+x", "+z"))  # as imported: Z up, facing -Y, nothing turned
+    obj.fcol.up, obj.fcol.front = "POS_X", "POS_Z"
+    seen, _, _ = bridge_segment.triangles_of(obj)
+    assert np.allclose(seen, vertices, atol=1e-6)
+    turned = bridge_segment.segment_object(obj, "chair")[0]
+    upright = bridge_segment.segment_object(standing, "chair")[0]
+    assert turned.tri_component.tolist() == upright.tri_component.tolist()
+    assert turned.component_role.tolist() == upright.component_role.tolist()
+    assert len(set(upright.component_role.tolist())) > 1  # a chair of several parts, not one label
+    obj.fcol.front = "NEG_X"  # along the up axis: refused, with one clear message
+    with pytest.raises(orientation.OrientationError, match="cannot lie along the up axis"):
+        bridge_segment.triangles_of(obj)

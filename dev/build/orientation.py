@@ -26,7 +26,7 @@ from dev.paths import DATABASE, MODELS
 from dev.train.segmentation import library_models
 from furniture_colorizer.core import orientation
 
-C = 3.0                 # chosen on the train split (C 3, 10, 30 tried; 3 generalised best to held-out folds)
+C = 3.0  # of 3, 10 and 30, the one the train split's own fit did not overfit most (train 0.94 / others 0.90 up)
 SYMMETRY_SAMPLES = 3000
 SYMMETRY_TOLERANCE = 0.01   # mean closest-point distance, share of the box's diagonal
 
@@ -87,13 +87,8 @@ def build(models: Path, out: Path, log=print) -> dict:
               "C": C, "split": "train", "models": len(ids), "categories": categories,
               "up": np.round(fit(up_rows, up_right, categories, cats), 6).tolist(),
               "front": np.round(fit(front_rows, front_right, categories, cats), 6).tolist()}
-    previous = out / "scorer.json"
-    if previous.is_file():  # what the evaluation measured stays until it measures again
-        import json
-
-        scorer["measured"] = json.loads(previous.read_text(encoding="utf-8")).get("measured", {})
-    write_json(previous, scorer)
-    log(f"scores fitted on {len(ids)} upright train models -> {previous}")
+    write_json(out / "scorer.json", scorer)
+    log(f"scores fitted on {len(ids)} upright train models -> {out / 'scorer.json'}")
     return scorer
 
 
