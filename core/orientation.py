@@ -363,9 +363,10 @@ def read_pose(vertices, triangles, category: str | None, *, unit: str | None = N
         raise OrientationError(str(exc)) from None
     short = pose.up[1:] if pose.up.startswith("+") else pose.up
     size = object_category.describe_size(guess.dimensions)
-    source = "given" if (unit is not None and pose.source == "given") else guess.source
+    # "given" only when both were told; a unit told with the axes found says how they were found
+    source = guess.source if unit is None else ("given" if pose.source == "given" else pose.source)
     reason = f"{guess.unit}{' as given' if unit else ''}, {pose.reason}: {size}"
-    if guess.source == "size" and not object_category.misfit(category, guess.dimensions) == 0 and unit is None:
+    if unit is None and guess.source == "size" and object_category.misfit(category, guess.dimensions) > 0:
         reason += f" (no reading fits a {category}'s usual size)"
     return pose, replace(guess, up=short, source=source, reason=reason)
 

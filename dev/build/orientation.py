@@ -26,7 +26,7 @@ from dev.paths import DATABASE, MODELS
 from dev.train.segmentation import library_models
 from furniture_colorizer.core import orientation
 
-C = 3.0  # of 3, 10 and 30, the one the train split's own fit did not overfit most (train 0.94 / others 0.90 up)
+C = 3.0  # of 3, 10 and 30 tried on the train split, the one that fitted it least tightly (the others overfit)
 SYMMETRY_SAMPLES = 3000
 SYMMETRY_TOLERANCE = 0.01   # mean closest-point distance, share of the box's diagonal
 
