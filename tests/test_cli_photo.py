@@ -25,7 +25,7 @@ SOFA = ROOT / "samples" / "room" / "models" / "sofa2" / "sofa2.obj"
 BOOKCASE = ROOT / "samples" / "room" / "models" / "bookcase" / "bookcase.obj"
 POANG = ROOT.parent / "shared" / "data" / "photos" / "ikea" / "images" / "00000268_001.jpg"  # arms apart from the seat
 ARMCHAIR = ROOT / "samples" / "room" / "models" / "modernArmchair" / "modernArmchair.obj"
-COFFEE_TABLE = ("165", "155", "85", "70")  # where the coffee table is in the living room's render
+ARMCHAIRS = ("145", "112", "105", "50")  # where the two armchairs are in the living room's render: no lamp's outline
 
 
 def colorize(*args, timeout=240):
@@ -57,23 +57,23 @@ def notices(out: dict) -> dict:
 
 
 def test_a_fit_under_the_threshold_is_refused_and_colorized_with_confirm_saying_so(photos, tmp_path):
-    refused = colorize("--room", ROOM, "--category", "lamp", "--photo", photos["room"], "--box", *COFFEE_TABLE,
+    refused = colorize("--room", ROOM, "--category", "lamp", "--photo", photos["room"], "--box", *ARMCHAIRS,
                        "--save", tmp_path / "refused.blend")
     assert refused.returncode == 2 and refused.stdout == ""
     error = [line for line in refused.stderr.splitlines() if line.startswith("error:")]
     assert len(error) == 1 and "poorly" in error[0] and "--confirm" in error[0]
     assert not (tmp_path / "refused.blend").exists()
     for flag in ("--confirm", "--use-anyway"):
-        proc = colorize("--room", ROOM, "--category", "lamp", "--photo", photos["room"], "--box", *COFFEE_TABLE,
+        proc = colorize("--room", ROOM, "--category", "lamp", "--photo", photos["room"], "--box", *ARMCHAIRS,
                         flag, "--json")
         assert proc.returncode == 0, proc.stderr[-2000:]
         out = json.loads(proc.stdout)
         assert out["changed"] == ["Lamp"] and out["data"]["confirmed"] is True
-        assert out["data"]["box"] == [165, 155, 250, 225]  # X Y W H as the corners the app takes
+        assert out["data"]["box"] == [145, 112, 250, 162]  # X Y W H as the corners the app takes
         lamp = out["data"]["aligned"]["Lamp"]
         assert lamp["iou"] < 0.6 and lamp["fit_good"] is False
         assert "used as confirmed" in notices(out)["low_confidence"] and "not a sure fit" in out["message"]
-    text = colorize("--room", ROOM, "--category", "lamp", "--photo", photos["room"], "--box", *COFFEE_TABLE,
+    text = colorize("--room", ROOM, "--category", "lamp", "--photo", photos["room"], "--box", *ARMCHAIRS,
                     "--confirm")
     assert text.returncode == 0 and "note: Lamp's outline fits the photo's object poorly" in text.stdout
 

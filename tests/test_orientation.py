@@ -193,10 +193,12 @@ def test_a_turned_unit_box_file_takes_the_same_photo_colours(tmp_path):
         assert (view["view"], round(view["iou"], 2)) == (base_view["view"], round(base_view["iou"], 2))
         for role, count in base_view["role_pixels"].items():
             assert abs(view["role_pixels"][role] - count) <= max(10, 0.01 * count), (up, front, role)
-        # the same colours per part: each part's palette within 3 of 255 per channel on average
+        # the same colours per part: each part's palette within 6 of 255 per channel on average (a part
+        # read from another part's pixels is tens away; the K-means palettes of a pixel or two more or
+        # less move by a few levels)
         assert found.keys() == base.keys()
         for roles in base:
-            assert np.abs(found[roles] - base[roles]).max() <= 3.0, (up, front, roles)
+            assert np.abs(found[roles] - base[roles]).max() <= 6.0, (up, front, roles)
         assert (out["scene"]["orientation"]["up"], out["scene"]["orientation"]["front"]) == (up, front)
 
 
