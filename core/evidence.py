@@ -187,6 +187,8 @@ class ComponentEvidence:
     names: tuple                  # (C,) the material's name
     group: tuple                  # (C,) the group / object name, "" where none
     used: tuple                   # (C,) tuple of words: the evidence the component has
+    says_something: np.ndarray | None = None  # (C,) bool: its material says anything (see MaterialEvidence)
+    metallic: np.ndarray | None = None        # (C,)
 
 
 def component_evidence(evidence: ModelEvidence, tri_component, n_components: int | None = None) -> ComponentEvidence:
@@ -212,7 +214,39 @@ def component_evidence(evidence: ModelEvidence, tri_component, n_components: int
         names=tuple(m.name for m in mats),
         group=group,
         used=tuple(m.used() for m in mats),
+        says_something=np.array([m.says_something for m in mats], dtype=bool),
+        metallic=np.array([m.metallic for m in mats], dtype=np.float64),
     )
+
+
+# The evidence as columns of the segmentation's unary (core/segmentation.py): what a component's material
+# says, 0/1 each. A component whose material says nothing has a row of zeros and is never scored on it.
+# Besides what the material is, how the model uses it: the share of the model's area in the component's
+# material and whether that is the model's main material (a frame's wood, a sofa's fabric) or an accent.
+FEATURE_NAMES = ("says_something", "transparent", "metallic", "textured",
+                 *(f"texture_{kind}" for kind in TEXTURE_KINDS),
+                 *(f"class_{name}" for name in materials.NAMES),
+                 "material_area_share", "main_material")
+
+
+def component_features(evidence: ComponentEvidence, component_area) -> np.ndarray:
+    """(C, len(FEATURE_NAMES)): each component's evidence as features, 0/1 but the area share; zeros where its
+    material says nothing."""
+    n = len(evidence.material)
+    area = np.asarray(component_area, dtype=np.float64).reshape(-1)
+    if area.shape != (n,):
+        raise ValueError("component_area must have one entry per component")
+    says = evidence.says_something if evidence.says_something is not None else np.ones(n, dtype=bool)
+    metallic = evidence.metallic if evidence.metallic is not None else np.zeros(n)
+    kinds = np.array([[kind == k for k in TEXTURE_KINDS] for kind in evidence.texture_kind], dtype=bool)
+    classes = np.array([[cls == c for c in materials.NAMES] for cls in evidence.material_class], dtype=bool)
+    by_material = np.bincount(evidence.material, weights=area)
+    share = by_material[evidence.material] / area.sum() if area.sum() > 0 else np.zeros(n)
+    main = evidence.material == by_material.argmax()
+    rows = np.column_stack([says, evidence.transparent, metallic >= METALLIC_FROM, evidence.textured,
+                            kinds.reshape(n, len(TEXTURE_KINDS)), classes.reshape(n, len(materials.NAMES)),
+                            share, main]).astype(np.float64)
+    return np.where(says[:, None], rows, 0.0)
 
 
 def _majority(per_triangle, tri_component, n: int, n_values: int) -> np.ndarray:

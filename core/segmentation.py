@@ -270,6 +270,10 @@ class Classifier:
     lam: float = DEFAULT_LAMBDA
     context: bool = False
     structure: float = 0.0  # weight of the same-material prior (smooth_over_groups), 0 = off
+    # The file's evidence (core/evidence.py): a per-component classifier over the global inputs and the
+    # evidence columns, and the weight of its vote (0 or None = off).
+    evidence: JointBoost | None = None
+    evidence_weight: float = 0.0
 
     def parts(self, features: MeshFeatures) -> tuple[np.ndarray, np.ndarray]:
         """(local vote, global probability), each (C, roles): the two terms of equation 1."""
@@ -277,16 +281,63 @@ class Classifier:
         glob = self.global_.predict_proba(global_inputs(features, self.context))
         return local, glob
 
+    def evidence_vote(self, features: MeshFeatures, evidence_rows) -> np.ndarray:
+        """(C, roles): the evidence classifier's probabilities, 0 for components whose material says nothing."""
+        vote = np.zeros((features.n_components, len(self.roles)))
+        if self.evidence is None or evidence_rows is None:
+            return vote
+        rows = np.asarray(evidence_rows, dtype=np.float64)
+        if rows.shape != (features.n_components, len(model_evidence.FEATURE_NAMES)):
+            raise SegmentationError("the evidence must have one row of features per component")
+        says = rows[:, 0] > 0
+        if says.any():
+            vote[says] = self.evidence.predict_proba(evidence_inputs(features, self.context, rows)[says])
+        return vote
+
     def role_scores(self, features: MeshFeatures, variant: str = "local+global", lam: float | None = None,
-                    component_group=None, structure: float | None = None) -> np.ndarray:
-        """The vote; with `component_group` (the designer's material of each component) smoothed over its groups."""
+                    component_group=None, structure: float | None = None, evidence_rows=None,
+                    evidence_weight: float | None = None) -> np.ndarray:
+        """The vote; with `component_group` (the designer's material of each component) smoothed over its groups.
+
+        With `evidence_rows` (core/evidence.component_features) the evidence classifier's vote is added,
+        weighted, to the components whose material says something; the others score as without it.
+        """
         local, glob = self.parts(features)
         scores = combine(local, glob, variant, self.lam if lam is None else lam)
+        mu = self.evidence_weight if evidence_weight is None else evidence_weight
+        if evidence_rows is not None and mu > 0:
+            scores = scores + mu * self.evidence_vote(features, evidence_rows)
         weight = self.structure if structure is None else structure
         return smooth_over_groups(scores, component_group, features.component_area, weight)
 
     def to_arrays(self) -> dict:
-        return {**self.local.to_arrays("local_"), **self.global_.to_arrays("global_")}
+        arrays = {**self.local.to_arrays("local_"), **self.global_.to_arrays("global_")}
+        return {**arrays, **self.evidence.to_arrays("evidence_")} if self.evidence is not None else arrays
+
+
+def evidence_inputs(features: MeshFeatures, context: bool, evidence_rows) -> np.ndarray:
+    """The evidence classifier's rows: the component's global inputs and what its material says."""
+    return np.hstack([global_inputs(features, context), np.asarray(evidence_rows, dtype=np.float64)])
+
+
+def glass_components(per_component: model_evidence.ComponentEvidence, category_roles: tuple, parts=None) -> np.ndarray:
+    """(C,) bool: the components that are `glass` by their material, none where the image has no glass part
+    to give them (the vote decides those)."""
+    glass = model_evidence.glass_components(per_component, category_roles)
+    if parts is not None and not any("glass" in p for p in parts):
+        glass[:] = False
+    return glass
+
+
+def force_glass(scores: np.ndarray, glass, category_roles: tuple) -> np.ndarray:
+    """Scores with the `glass` components (transparent or glass material) all `glass`."""
+    glass = np.asarray(glass, dtype=bool)
+    if not glass.any():
+        return scores
+    scores = scores.copy()
+    scores[glass] = 0.0
+    scores[glass, category_roles.index("glass")] = 1.0
+    return scores
 
 
 def combine(local: np.ndarray, glob: np.ndarray, variant: str, lam: float) -> np.ndarray:
@@ -347,6 +398,9 @@ def save_classifiers(folder: str | Path, trained: dict, categories: dict, meta: 
         np.savez_compressed(folder / f"{name}.npz", **clf.to_arrays())
         entries[name] = {"file": f"{name}.npz", "roles": list(clf.roles), "lambda": clf.lam, "context": clf.context,
                          "structure": clf.structure}
+        if clf.evidence is not None:
+            entries[name].update(evidence_weight=clf.evidence_weight,
+                                 evidence_features=list(model_evidence.FEATURE_NAMES))
     index = {"schema": SCHEMA, "schema_version": SCHEMA_VERSION, "features": feature_digest(),
              "classifiers": entries,
              "categories": {c: {"classifier": n, "note": note} for c, (n, note) in sorted(categories.items())},
@@ -377,9 +431,16 @@ class ClassifierSet:
                 path = folder / Path(entry["file"]).name
                 with np.load(path, allow_pickle=False) as arrays:
                     a = {k: arrays[k] for k in arrays.files}
+                evidence = None
+                if "evidence_features" in entry:
+                    if tuple(entry["evidence_features"]) != model_evidence.FEATURE_NAMES:
+                        raise SegmentationError("the segmentation classifiers were trained on other evidence "
+                                                "features; rebuild them with `make segmentation`")
+                    evidence = JointBoost.from_arrays(a, "evidence_")
                 classifiers[name] = Classifier(name, tuple(entry["roles"]), JointBoost.from_arrays(a, "local_"),
                                                JointBoost.from_arrays(a, "global_"), float(entry["lambda"]),
-                                               bool(entry["context"]), float(entry.get("structure", 0.0)))
+                                               bool(entry["context"]), float(entry.get("structure", 0.0)),
+                                               evidence, float(entry.get("evidence_weight", 0.0)))
             categories = {c: (e["classifier"], e.get("note", "")) for c, e in index["categories"].items()}
         except (OSError, KeyError, TypeError, ValueError) as exc:
             raise SegmentationError(f"the segmentation classifiers in {folder} are corrupt: {exc}") from None
@@ -457,9 +518,11 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
     `evidence`: what the file's materials say (core/evidence.py). Each
     component has the material of most of its faces; one whose material is
     transparent or named glass is the role `glass` in every category that
-    has it (a glass pane welded to its frame is cut from it first: glass_cut),
-    the others are labelled as without evidence. Where the file says nothing
-    (one default material), the result is the same as without it.
+    has it (a glass pane welded to its frame is cut from it first: glass_cut).
+    The others add the evidence classifier's vote (Classifier.evidence_vote:
+    what the material's name, transparency, metal and texture say) where
+    their material says something. Where the file says nothing (one default
+    material), the result is the same as without it.
     """
     try:
         category_roles = roles.category(category).roles
@@ -487,7 +550,11 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
         tri_component, component_area = features.tri_component, features.component_area
         if component_group is not None and len(component_group) != features.n_components:
             raise SegmentationError("the material/group list must have one entry per component")
-        scores = classifier.role_scores(features, component_group=component_group)
+        rows = None
+        if evidence is not None:
+            found = model_evidence.component_evidence(evidence, tri_component, features.n_components)
+            rows = model_evidence.component_features(found, features.component_area)
+        scores = classifier.role_scores(features, component_group=component_group, evidence_rows=rows)
         note = f"classifier {classifier.name}" + ("" if classifier.name == category else f" (for {category})")
     if parts is not None:
         parts = tuple(tuple(p) for p in parts)
@@ -516,13 +583,8 @@ def segment(vertices, triangles, category: str, classifiers: ClassifierSet | Non
     per_component = glass = None
     if evidence is not None:
         per_component = model_evidence.component_evidence(evidence, tri_component, len(component_area))
-        glass = model_evidence.glass_components(per_component, category_roles)
-        if parts is not None and not any("glass" in p for p in parts):
-            glass[:] = False  # the image has no glass part to give them: the vote decides
-        if glass.any():
-            scores = scores.copy()
-            scores[glass] = 0.0
-            scores[glass, category_roles.index("glass")] = 1.0
+        glass = glass_components(per_component, category_roles, parts)
+        scores = force_glass(scores, glass, category_roles)
     component_role = scores.argmax(axis=1)
     chosen, component_part = scores, None
     if parts is not None:

@@ -53,12 +53,15 @@ from furniture_colorizer.core.database import Database
 
 BASELINES = ("one_label", "own_label")
 STRUCTURE_VARIANT = "local+global+context+structure"
-VARIANTS = tuple(seg.VARIANTS) + (STRUCTURE_VARIANT,)
+EVIDENCE_VARIANT = "with_evidence"  # the shipped vote: STRUCTURE_VARIANT and the file's evidence
+VARIANTS = tuple(seg.VARIANTS) + (STRUCTURE_VARIANT, EVIDENCE_VARIANT)
 HELD_OUT = "kenney_furniture_kit"
-OUTSIDE_SOURCES = ("quaternius", "kenney_furniture_kit")
+OUTSIDE_SOURCES = ("quaternius", "kenney_furniture_kit")  # never trained on by the shipped classifiers
 SOURCE_KEYS = {"local": "local", "global": "global", "local+global": "local+global",
                "local+global+context": "local+global+context", STRUCTURE_VARIANT: STRUCTURE_VARIANT,
-               "one_label": "one_label", "own_label": "components"}
+               EVIDENCE_VARIANT: "with_evidence", "one_label": "one_label", "own_label": "components"}
+# Keys of the report another module writes (dev/eval/orientation...): carried over from the report on disk.
+OWN_KEYS = ("differences",)
 
 
 def richest_render_parts(database: Database) -> dict:
@@ -106,16 +109,25 @@ def image_truth(model, parts):
     return (truth, area) if area.sum() > 0 else None
 
 
-def variant_scores(classifiers: dict, model) -> dict:
-    """Variant -> (C, roles) scores for one model."""
+def variant_scores(classifiers: dict, model, parts=None) -> dict:
+    """Variant -> (C, roles) scores for one model (`parts`: the image's, for the glass rule of segment())."""
     plain, context = classifiers["plain"], classifiers["context"]
     local, glob = plain.parts(model.features)
+    shipped = context.role_scores(model.features, component_group=model.component_group)
+    with_evidence = shipped
+    if model.evidence is not None:  # as segment() scores it: the evidence vote, transparent material glass
+        category_roles = seg.roles.category(model.category).roles
+        with_evidence = seg.force_glass(
+            context.role_scores(model.features, component_group=model.component_group,
+                                evidence_rows=model.evidence_rows),
+            seg.glass_components(model.evidence, category_roles, parts), category_roles)
     return {
         "local": local,
         "global": glob,
         "local+global": seg.combine(local, glob, "local+global", plain.lam),
         "local+global+context": context.role_scores(model.features, structure=0.0),
-        STRUCTURE_VARIANT: context.role_scores(model.features, component_group=model.component_group),
+        STRUCTURE_VARIANT: shipped,
+        EVIDENCE_VARIANT: with_evidence,
     }
 
 
@@ -130,8 +142,13 @@ def pick(classifiers_by_key: dict, category: str) -> dict | None:
 
 
 def evaluate(models, classifier_sets: dict, parts_of) -> dict:
-    """rows[truth][category][variant] -> list of per-model errors; `parts_of(model)` gives the image's parts."""
-    rows = {"image": defaultdict(lambda: defaultdict(list)), "roles": defaultdict(lambda: defaultdict(list))}
+    """rows[truth][category][variant] -> list of per-model errors; `parts_of(model)` gives the image's parts.
+
+    Also rows["confusion"][true role][predicted role] -> area (the shipped vote, with the evidence, by role)
+    and rows["glass"] -> [area of transparent-material components in categories with glass, of it labelled glass].
+    """
+    rows = {"image": defaultdict(lambda: defaultdict(list)), "roles": defaultdict(lambda: defaultdict(list)),
+            "confusion": defaultdict(lambda: defaultdict(float)), "glass": [0.0, 0.0]}
     for m in models:
         chosen = pick(classifier_sets, m.category)
         if chosen is None:
@@ -145,11 +162,19 @@ def evaluate(models, classifier_sets: dict, parts_of) -> dict:
         for variant, predicted in predictions.items():
             rows["roles"][m.category][variant].append(
                 seg_metrics.segmentation_errors(m.component_role, predicted, area))
+        for truth_role, predicted, a in zip(m.component_role, predictions[EVIDENCE_VARIANT], area):
+            rows["confusion"][category_roles[truth_role]][category_roles[predicted]] += float(a)
+        if m.evidence is not None and "glass" in category_roles:
+            marked = m.evidence.transparent
+            rows["glass"][0] += float(area[marked].sum())
+            rows["glass"][1] += float(area[marked & (predictions[EVIDENCE_VARIANT] ==
+                                                     category_roles.index("glass"))].sum())
         parts = parts_of(m)
         truth = image_truth(m, parts)
         if truth is None:
             continue
         part_truth, part_area = truth
+        scores = variant_scores(chosen, m, parts)
         predictions = {v: seg.part_scores(s, category_roles, parts).argmax(axis=1) for v, s in scores.items()}
         predictions.update(one_label=np.zeros(n, int), own_label=np.arange(n) + len(parts))
         for variant, predicted in predictions.items():
@@ -182,7 +207,78 @@ def source_block(rows: dict, held_out: bool) -> dict:
     block["per_category_role_accuracy"] = {c: v["local+global+context"]["accuracy"]
                                            for c, v in by_role["per_category"].items()}
     block["structure"] = {"on": block[STRUCTURE_VARIANT], "off": block["local+global+context"]}
+    block["without_evidence"] = block[STRUCTURE_VARIANT]
+    block["models_with_evidence"] = rows.get("models_with_evidence")
+    marked, found = rows["glass"]
+    block["glass"] = {"transparent_area": round(marked, 4), "found_share": round(found / marked, 4) if marked else None}
     return block
+
+
+def by_category(rows: dict) -> dict:
+    """Per category: models, accuracy and role accuracy with and without the evidence, and the one-label baseline."""
+    image, by_role = summarise(rows["image"])["per_category"], summarise(rows["roles"])["per_category"]
+    out = {}
+    for category, role_block in by_role.items():
+        image_block = image.get(category, {})
+        entry = {"models": role_block["test_models"], "image_models": image_block.get("test_models", 0)}
+        for key, variant in (("with_evidence", EVIDENCE_VARIANT), ("without_evidence", STRUCTURE_VARIANT),
+                             ("one_label", "one_label")):
+            entry[key] = {"accuracy": image_block.get(variant, {}).get("accuracy"),
+                          "role_accuracy": role_block[variant]["accuracy"]}
+        out[category] = entry
+    return out
+
+
+def confusion(rows: dict) -> dict:
+    """True role -> predicted role -> share of the true role's area (the shipped vote, with the evidence)."""
+    out = {}
+    for truth, predicted in sorted(rows["confusion"].items()):
+        total = sum(predicted.values())
+        if total > 0:
+            out[truth] = {p: round(a / total, 4) for p, a in sorted(predicted.items(), key=lambda kv: -kv[1])
+                          if a / total >= 0.0005}
+    return out
+
+
+TABLE_WORD = "table"  # the categories the tables target is about: every *table* category
+
+
+def tables(rows: dict) -> dict:
+    """The table categories pooled (mean over models, as the sources): role accuracy with the evidence
+    against the one-label baseline."""
+    found = {v: [r for c, by in rows["roles"].items() if TABLE_WORD in c for r in by.get(v, [])]
+             for v in (EVIDENCE_VARIANT, STRUCTURE_VARIANT, "one_label")}
+    if not found["one_label"]:
+        return {"models": 0}
+    acc = {v: round(seg_metrics.mean_errors(r)["accuracy"], 4) for v, r in found.items()}
+    return {"models": len(found["one_label"]), "with_evidence": acc[EVIDENCE_VARIANT],
+            "without_evidence": acc[STRUCTURE_VARIANT], "one_label": acc["one_label"],
+            "margin": round(acc[EVIDENCE_VARIANT] - acc["one_label"], 4)}
+
+
+TARGETS = {"held_out_role_accuracy": 0.90, "tables_over_one_label": 0.20, "in_source_accuracy": 0.95,
+           "glass_found": 0.90}
+
+
+def targets(sources: dict) -> dict:
+    """The issue's targets, each with its figure from this run and whether it is met."""
+    out = {}
+    for name, block in sources.items():
+        if block["held_out"]:
+            value = block["with_evidence"]["role_accuracy"]
+            out[f"{name}.role_accuracy"] = _target(value, TARGETS["held_out_role_accuracy"])
+        else:
+            out[f"{name}.accuracy"] = _target(block["with_evidence"]["accuracy"], TARGETS["in_source_accuracy"])
+        t = block["tables"]
+        if t.get("models"):
+            out[f"{name}.tables_over_one_label"] = _target(t["margin"], TARGETS["tables_over_one_label"])
+        if block["glass"]["found_share"] is not None:
+            out[f"{name}.glass_found"] = _target(block["glass"]["found_share"], TARGETS["glass_found"])
+    return out
+
+
+def _target(value, goal) -> dict:
+    return {"value": value, "target": goal, "met": bool(value >= goal)}
 
 
 def _rounded(d: dict) -> dict:
@@ -204,7 +300,8 @@ def run(args, log=print) -> dict:
     log("training with context features on Sweet Home 3D and " + ", ".join(training.EXTRA_TRAINING))
     widened_models = models + [m for s in training.EXTRA_TRAINING for m in training.as_training(outside[s])]
     widened = training.train_all(widened_models, True, args.rounds, False, log,
-                                 lam=meta["context"]["lambda"], structure=meta["context"]["structure"])
+                                 lam=meta["context"]["lambda"], structure=meta["context"]["structure"],
+                                 evidence_weight=meta["context"]["evidence_weight"])
     widened_sets = {"plain": sets["plain"], "context": widened[:2]}
     ship = widened if args.ship == "widened" else (*sets["context"], meta["context"])
     if args.write_classifiers:
@@ -214,10 +311,17 @@ def run(args, log=print) -> dict:
     render_parts = richest_render_parts(Database.load(args.database))
     rows = evaluate(test, sets, lambda m: render_parts.get(m.id, ()))
     image, by_role = summarise(rows["image"]), summarise(rows["roles"])
-    sources = {"sh3d": source_block(rows, False)}
+    source_rows = {"sh3d": (rows, test)}
     for s in OUTSIDE_SOURCES:
-        sources[s] = source_block(evaluate(outside[s], sets, material_parts), s == HELD_OUT)
-        sources[s]["trained_on"] = False
+        source_rows[s] = (evaluate(outside[s], sets, material_parts), outside[s])
+    sources, categories = {}, {}
+    for s, (found, group) in source_rows.items():
+        found["models_with_evidence"] = sum(m.evidence is not None for m in group)
+        sources[s] = source_block(found, s in OUTSIDE_SOURCES)  # the outside sources are never trained on
+        sources[s]["trained_on"] = s == "sh3d"
+        sources[s]["tables"] = tables(found)
+        sources[s]["confusion"] = confusion(found)
+        categories[s] = by_category(found)
     # Widened training: the held-out source scored by classifiers that also saw quaternius.
     widening = {}
     for name, group in (("sh3d", test), (HELD_OUT, outside[HELD_OUT])):
@@ -227,7 +331,8 @@ def run(args, log=print) -> dict:
             "sh3d_only": _brief(sources[name]), "sh3d+" + "+".join(training.EXTRA_TRAINING): _brief(with_extra)}
     # Armchairs: their own training models only, against pooled with the chairs (training.POOLED).
     own = training.train_all(models, True, args.rounds, False, lambda *_: None, lam=meta["context"]["lambda"],
-                             structure=meta["context"]["structure"], pooled={}, only=("armchair",))
+                             structure=meta["context"]["structure"], pooled={}, only=("armchair",),
+                             evidence_weight=meta["context"]["evidence_weight"])
     armchair = {}
     for name, group in (("sh3d", test), (HELD_OUT, outside[HELD_OUT])):
         chairs = [m for m in group if m.category == "armchair"]
@@ -246,6 +351,11 @@ def run(args, log=print) -> dict:
         "ground_truth": "parts of each test model's own render with the most parts (models with 2+ parts)",
         "roles": by_role,
         "sources": sources,
+        "by_category": categories,
+        "confusion": {s: b["confusion"] for s, b in sources.items()},
+        "targets": targets(sources),
+        "evidence_weight": meta["context"]["evidence_weight"],
+        "evidence_curve": meta["context"]["evidence_curve"],
         "widened_training": widening,
         "armchair": armchair,
         "shipped_training": args.ship,
@@ -291,6 +401,15 @@ def psb_block(path: Path = PSB_REPORT, log=print) -> dict | None:
     return block or None
 
 
+def foreign_keys(path: Path, report: dict) -> dict:
+    """The top-level keys of the report on disk that this module does not write (another module's measure)."""
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return {k: v for k, v in old.items() if k not in report and k not in OWN_KEYS} if isinstance(old, dict) else {}
+
+
 def _brief(block: dict) -> dict:
     shipped = block[STRUCTURE_VARIANT]
     return {k: shipped.get(k) for k in ("accuracy", "role_accuracy", "one_minus_precision", "one_minus_rand_index")}
@@ -329,7 +448,7 @@ def main(argv=None) -> int:
     psb = psb_block()
     if psb:
         report["psb"] = psb
-    files.write_json(args.report, report)
+    files.write_json(args.report, {**foreign_keys(args.report, report), **report})
     variants = list(VARIANTS) + list(BASELINES)
     metric_names = {"one_minus_precision": "1-precision", "one_minus_rand_index": "1-RI", "gce": "GCE", "lce": "LCE"}
     grouped_bar_chart(args.figure, f"Segmentation of {report['test_models']} held-out models (image-guided, lower is better)",

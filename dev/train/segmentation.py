@@ -14,6 +14,7 @@ Test models are never seen here.
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 import time
@@ -25,6 +26,7 @@ import numpy as np
 
 from dev import paths
 from dev.args import Parser
+from furniture_colorizer.core import evidence as model_evidence
 from furniture_colorizer.core import roles
 from furniture_colorizer.core import segmentation as seg
 from furniture_colorizer.core.jointboost import JointBoost
@@ -39,6 +41,7 @@ TRAIN_FACES_PER_MODEL = 200
 LAMBDA_GRID = (0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0)
 FOLDS = 3
 ROUNDS = 150
+EVIDENCE_GRID = (0.0, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0)  # weights of the evidence classifier's vote, tuned like lambda
 
 
 @dataclass
@@ -50,6 +53,9 @@ class LabelledModel:
     features: seg.MeshFeatures
     component_group: np.ndarray | None = None  # the designer's material of each component
     source: str = "sh3d"
+    # What the file's materials say of each component (core/evidence.component_features); None: nothing.
+    evidence_rows: np.ndarray | None = None
+    evidence: model_evidence.ComponentEvidence | None = None
 
 
 def component_materials(arrays, features: seg.MeshFeatures) -> np.ndarray:
@@ -77,21 +83,58 @@ def library_models(folder: Path, what: str, log=print):
             log(f"  {what} {k}/{len(records)} ({time.perf_counter() - t0:.0f} s)")
 
 
+@functools.lru_cache(maxsize=None)
+def texture_fields(path: str) -> dict:
+    """The MaterialEvidence fields of a texture file (its kind and mean colour), {} where it does not load."""
+    from furniture_colorizer.bridge import images
+    from furniture_colorizer.core.errors import PaletteError
+
+    try:
+        return model_evidence.texture_evidence(images.read_pixels(path))
+    except PaletteError:
+        return {}
+
+
+def record_evidence(record: dict, arrays, texture_root: Path | None) -> model_evidence.ModelEvidence:
+    """What a library model's file says of its materials, from the library's record of them.
+
+    The record keeps each material as its file gave it (the MTL's or the importer's name, Kd, opacity and
+    colour texture), and the model its material and group per triangle; the texture's pixels are read from
+    `texture_root` (the Sweet Home 3D catalogs), as fcol_segment reads them.
+    """
+    materials = []
+    for m in record.get("materials", []):
+        texture, found = m.get("texture"), {}
+        if texture and m.get("texture_found") and texture_root is not None:
+            found = texture_fields(str(texture_root / texture))
+        color = tuple(float(c) for c in m["kd"]) if m.get("kd") is not None else None
+        materials.append(model_evidence.MaterialEvidence(m["name"], opacity=float(m.get("opacity", 1.0)),
+                                                         color=color, texture=texture, **found))
+    groups = tuple(record.get("groups", ()))
+    tri_group = arrays["tri_group"].astype(np.int64) if "tri_group" in arrays.files and groups else None
+    return model_evidence.ModelEvidence(tuple(materials), arrays["tri_material"].astype(np.int64), groups, tri_group)
+
+
 def load_models(folder: Path = MODELS, cache_folder: Path = FEATURE_CACHE, log=print,
-                source: str = "sh3d") -> list[LabelledModel]:
+                source: str = "sh3d", texture_root: Path | None = paths.SH3D) -> list[LabelledModel]:
     cache = seg.FeatureCache(cache_folder, capacity=1)
     out = []
     for record, a in library_models(folder, "features", log):
         features = cache.get(a["vertices"], a["triangles"], a["tri_component"])
+        found = record_evidence(record, a, texture_root)
+        rows = per_component = None
+        if found.says_something:
+            per_component = model_evidence.component_evidence(found, features.tri_component, features.n_components)
+            rows = model_evidence.component_features(per_component, features.component_area)
         out.append(LabelledModel(record["id"], record["category"], record["split"],
                                  a["component_role"].astype(np.int64), features,
-                                 component_materials(a, features), source))
+                                 component_materials(a, features), source, rows, per_component))
     return out
 
 
 def load_outside(source: str, folder: Path = OUTSIDE, log=print) -> list[LabelledModel]:
     """The models of an outside source (split "outside"); build them with `python -m dev.build.outside_models`."""
-    return load_models(folder / source, log=log, source=source)
+    return load_models(folder / source, log=log, source=source, texture_root=None)
 
 
 def as_training(models: list[LabelledModel]) -> list[LabelledModel]:
@@ -121,12 +164,35 @@ def training_rows(models: list[LabelledModel], context: bool, seed: int = 0):
     return (cat(lx), cat(ly), cat(lw)), (cat(gx), cat(gy), cat(gw))
 
 
-def train(name: str, category_roles: tuple, models: list, context: bool, rounds: int, lam: float) -> seg.Classifier:
+def evidence_training_rows(models: list[LabelledModel], context: bool):
+    """(X, y, w) of the components whose material says something; every model weighs the same. None: none."""
+    x, y, w = [], [], []
+    for m in models:
+        if m.evidence_rows is None:
+            continue
+        area = m.features.component_area
+        keep = (m.evidence_rows[:, 0] > 0) & (area > 0)
+        if not keep.any():
+            continue
+        x.append(seg.evidence_inputs(m.features, context, m.evidence_rows)[keep])
+        y.append(m.component_role[keep])
+        w.append(area[keep] / area.sum())
+    return (np.concatenate(x), np.concatenate(y), np.concatenate(w)) if x else None
+
+
+def train(name: str, category_roles: tuple, models: list, context: bool, rounds: int, lam: float,
+          evidence: bool = False) -> seg.Classifier:
+    """`evidence`: also the evidence classifier (core/segmentation.Classifier.evidence), where any model has it."""
     (lx, ly, lw), (gx, gy, gw) = training_rows(models, context)
     n = len(category_roles)
     local = JointBoost.fit(lx, ly, n, sample_weight=lw, rounds=rounds)
     glob = JointBoost.fit(gx, gy, n, sample_weight=gw, rounds=rounds)
-    return seg.Classifier(name, category_roles, local, glob, lam, context)
+    evidence_clf = None
+    rows = evidence_training_rows(models, context) if evidence else None
+    if rows is not None:
+        ex, ey, ew = rows
+        evidence_clf = JointBoost.fit(ex, ey, n, sample_weight=ew, rounds=rounds)
+    return seg.Classifier(name, category_roles, local, glob, lam, context, evidence=evidence_clf)
 
 
 # Categories whose classifier also learns from a kin category with the same roles. None: armchairs
@@ -166,7 +232,8 @@ def plan(models: list[LabelledModel], pooled: dict | None = None) -> tuple[dict,
 
 
 def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, context: bool, rounds: int):
-    """Per model, (local vote, global probability) from classifiers that never saw it."""
+    """Per model, (local vote, global probability, evidence vote) from classifiers that never saw it
+    (the evidence vote only with the context features, as the shipped classifiers have it)."""
     order = sorted(range(len(models)), key=lambda i: models[i].id)
     folds = [order[k::FOLDS] for k in range(FOLDS)] if len(models) >= FOLDS else [[i] for i in order]
     out = {}
@@ -174,9 +241,10 @@ def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, contex
         rest = [models[i] for i in order if i not in held]
         if not rest:
             continue
-        clf = train("fold", category_roles, rest, context, rounds, seg.DEFAULT_LAMBDA)
+        clf = train("fold", category_roles, rest, context, rounds, seg.DEFAULT_LAMBDA, evidence=context)
         for i in held:
-            out[models[i].id] = clf.parts(models[i].features)
+            m = models[i]
+            out[m.id] = (*clf.parts(m.features), clf.evidence_vote(m.features, m.evidence_rows))
     return out
 
 
@@ -196,7 +264,7 @@ def tune_lambda(models_by_group: dict, context: bool, rounds: int, log=print) ->
         for m in scored:
             if m.id not in parts:
                 continue
-            local, glob = parts[m.id]
+            local, glob, _ = parts[m.id]
             for lam in LAMBDA_GRID:
                 curve[lam].append(area_accuracy(local + lam * glob, m.component_role, m.features.component_area))
         log(f"  lambda folds done: {name}")
@@ -214,7 +282,7 @@ def tune_structure(models: list, oof: dict, lam: float) -> tuple[float, dict]:
     for m in models:
         if m.id not in oof or m.component_group is None:
             continue
-        local, glob = oof[m.id]
+        local, glob, _ = oof[m.id]
         for weight in STRUCTURE_GRID:
             scores = seg.smooth_over_groups(local + lam * glob, m.component_group, m.features.component_area, weight)
             curve[weight].append(area_accuracy(scores, m.component_role, m.features.component_area))
@@ -224,12 +292,33 @@ def tune_structure(models: list, oof: dict, lam: float) -> tuple[float, dict]:
     return max(STRUCTURE_GRID, key=lambda w: (round(means[w], 6), -w)), means
 
 
+def tune_evidence(models: list, oof: dict, lam: float, structure: float) -> tuple[float, dict]:
+    """The evidence vote's weight with the best mean out-of-fold area accuracy over the models whose files say
+    something (the others score the same whatever it is), glass forced as segment() forces it (0: off)."""
+    curve = defaultdict(list)
+    for m in models:
+        if m.id not in oof or m.evidence_rows is None:
+            continue
+        local, glob, vote = oof[m.id]
+        glass = seg.glass_components(m.evidence, roles.category(m.category).roles)
+        for weight in EVIDENCE_GRID:
+            scores = seg.smooth_over_groups(local + lam * glob + weight * vote, m.component_group,
+                                            m.features.component_area, structure)
+            scores = seg.force_glass(scores, glass, roles.category(m.category).roles)
+            curve[weight].append(area_accuracy(scores, m.component_role, m.features.component_area))
+    if not curve:
+        return 0.0, {}
+    means = {w: float(np.mean(v)) for w, v in curve.items()}
+    return max(EVIDENCE_GRID, key=lambda w: (round(means[w], 6), -w)), means
+
+
 def train_all(models: list[LabelledModel], context: bool, rounds: int, tune: bool, log=print,
               lam: float | None = None, structure: float | None = None, pooled: dict | None = None,
-              only: tuple | None = None):
+              only: tuple | None = None, evidence_weight: float | None = None):
     """(classifiers by name, category assignment, meta) trained on the training split only.
 
-    `lam` and `structure` given are used as they are (no tuning for them).
+    `lam`, `structure` and `evidence_weight` given are used as they are (no tuning for them). The
+    evidence classifier is trained with the context features only (the shipped variant).
     """
     train_models = [m for m in models if m.split == "train"]
     groups, assignment = plan(train_models, pooled)
@@ -240,7 +329,7 @@ def train_all(models: list[LabelledModel], context: bool, rounds: int, tune: boo
     for name, cats in groups.items():
         members = [m for m in train_models if m.category in cats]
         by_group[name] = (roles.category(cats[0]).roles, members)
-    curve, structure_curve = {}, {}
+    curve, structure_curve, evidence_curve = {}, {}, {}
     if lam is None:
         lam = seg.DEFAULT_LAMBDA
         if tune:
@@ -249,15 +338,22 @@ def train_all(models: list[LabelledModel], context: bool, rounds: int, tune: boo
             if context and structure is None:
                 structure, structure_curve = tune_structure(train_models, oof, lam)
                 log(f"  same-material prior tuned on the training models: {structure}")
+            if context and evidence_weight is None:
+                evidence_weight, evidence_curve = tune_evidence(train_models, oof, lam, float(structure or 0.0))
+                log(f"  evidence weight tuned on the training models: {evidence_weight}")
     structure = float(structure or 0.0) if context else 0.0
+    evidence_weight = float(evidence_weight or 0.0) if context else 0.0
     classifiers = {}
     for name, (category_roles, members) in by_group.items():
         t0 = time.perf_counter()
-        clf = train(name, category_roles, members, context, rounds, lam)
-        classifiers[name] = seg.Classifier(clf.name, clf.roles, clf.local, clf.global_, clf.lam, clf.context, structure)
+        clf = train(name, category_roles, members, context, rounds, lam, evidence=evidence_weight > 0)
+        classifiers[name] = replace(clf, structure=structure,
+                                    evidence_weight=evidence_weight if clf.evidence is not None else 0.0)
         log(f"  trained {name} on {len(members)} models in {time.perf_counter() - t0:.1f} s")
     meta = {"lambda": lam, "lambda_curve": {str(k): round(v, 4) for k, v in curve.items()},
             "structure": structure, "structure_curve": {str(k): round(v, 4) for k, v in structure_curve.items()},
+            "evidence_weight": evidence_weight,
+            "evidence_curve": {str(k): round(v, 4) for k, v in evidence_curve.items()},
             "context": context, "rounds": rounds, "train_models": len(train_models),
             "trained_by": "dev.train.segmentation"}
     return classifiers, assignment, meta
