@@ -98,3 +98,13 @@ def test_the_report_keeps_the_keys_another_module_wrote(tmp_path):
     path.write_text(json.dumps({"orientation": {"up_accuracy": 1.0}, "sources": {}, "differences": ["x"]}))
     assert evaluation.foreign_keys(path, {"sources": {"sh3d": {}}}) == {"orientation": {"up_accuracy": 1.0}}
     assert evaluation.foreign_keys(tmp_path / "missing.json", {}) == {}
+
+
+def test_the_targets_say_what_each_source_reached():
+    block = {"with_evidence": {"accuracy": 0.96, "role_accuracy": 0.85},
+             "tables": {"models": 3, "margin": 0.25}, "glass": {"found_share": 1.0}}
+    found = evaluation.targets({"sh3d": {**block, "held_out": False}, "kenney_furniture_kit": {**block, "held_out": True}})
+    assert found["sh3d.accuracy"] == {"value": 0.96, "target": 0.95, "met": True}
+    assert found["kenney_furniture_kit.role_accuracy"]["met"] is False
+    assert found["sh3d.tables_over_one_label"]["met"] and found["kenney_furniture_kit.glass_found"]["met"]
+    assert "sh3d.role_accuracy" not in found and "kenney_furniture_kit.accuracy" not in found

@@ -187,9 +187,17 @@ def test_two_small_evaluation_runs_give_identical_reports(tmp_path):
         reports.append(data)
     assert reports[0] == reports[1]
     assert reports[0]["sources"]["kenney_furniture_kit"]["held_out"] is True
-    assert reports[0]["sources"]["quaternius"]["held_out"] is False
-    for key in ("local", "global", "local+global", "local+global+context", "one_label", "components"):
+    assert reports[0]["sources"]["quaternius"]["held_out"] is True  # never trained on by the shipped set
+    for key in ("local", "global", "local+global", "local+global+context", "one_label", "components",
+                "with_evidence", "without_evidence"):
         assert "role_accuracy" in reports[0]["sources"]["sh3d"][key]
+    for source in ("sh3d", "quaternius", "kenney_furniture_kit"):
+        block = reports[0]["sources"][source]
+        assert {"accuracy", "role_accuracy"} <= set(block["with_evidence"]) <= set(block["without_evidence"])
+        for category, entry in reports[0]["by_category"][source].items():
+            assert {"with_evidence", "without_evidence", "one_label"} <= set(entry), category
+        for truth, shares in reports[0]["confusion"][source].items():
+            assert sum(shares.values()) == pytest.approx(1.0, abs=0.01), truth
 
 
 # --- label conventions and the report --------------------------------------------------------------------
