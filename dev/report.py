@@ -101,9 +101,11 @@ def segmentation(r) -> list:
            f"with the context features, {seg['lambda']['plain']} without. Weakest categories by role on the Sweet "
            "Home 3D test models: " + ", ".join(f"{c.replace('_', ' ')} {num(v, 2)}" for c, v in weakest)
            + f". A second run gave the same figures: {'yes' if seg['reproducible'] else 'no'}.",
-           "", f"The file's own materials (names, transparency, metal, textures; core/evidence.py) vote with the "
-           f"weight {seg['evidence_weight']}, tuned by cross-validation on the training models. Tables (every "
-           "`*table` category) against one label for everything, by role, and the targets of this run:", ""]
+           "", "The file's own materials (names, transparency, metal, textures; core/evidence.py) vote where each "
+           "classifier's cross-validation on its training models found them to help: "
+           + (", ".join(f"{n.replace('_', ' ')} {w}" for n, w in seg["evidence_weight"].items() if w) or "nowhere")
+           + ". Tables (every `*table` category) against one label for everything, by role, and the targets of "
+           "this run:", ""]
         + table(["source", "table models", "with the evidence", "without", "one label"],
                 [[SEG_SOURCES[s], t["models"], num(t["with_evidence"], 3), num(t["without_evidence"], 3),
                   num(t["one_label"], 3)] for s in SEG_SOURCES if (t := seg["sources"][s]["tables"]).get("models")])

@@ -356,6 +356,7 @@ def run(args, log=print) -> dict:
         "targets": targets(sources),
         "evidence_weight": meta["context"]["evidence_weight"],
         "evidence_curve": meta["context"]["evidence_curve"],
+        "evidence_curve_one_weight": meta["context"]["evidence_curve_one_weight"],
         "widened_training": widening,
         "armchair": armchair,
         "shipped_training": args.ship,

@@ -42,6 +42,10 @@ LAMBDA_GRID = (0.0, 0.1, 0.2, 0.3, 0.4, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0)
 FOLDS = 3
 ROUNDS = 150
 EVIDENCE_GRID = (0.0, 0.1, 0.25, 0.5, 1.0, 1.5, 2.0, 3.0)  # weights of the evidence classifier's vote, tuned like lambda
+# Each classifier takes the evidence vote only where it gains this much out of fold on its own training models:
+# one weight for all (1.0, +0.016 out of fold) lost role accuracy on every test source, with curtains, chairs
+# and beds falling while sofas and wardrobes rose.
+EVIDENCE_MIN_GAIN = 0.01
 
 
 @dataclass
@@ -312,13 +316,26 @@ def tune_evidence(models: list, oof: dict, lam: float, structure: float) -> tupl
     return max(EVIDENCE_GRID, key=lambda w: (round(means[w], 6), -w)), means
 
 
+def evidence_weights(by_group: dict, oof: dict, lam: float, structure: float) -> tuple[dict, dict]:
+    """(classifier name -> evidence weight, name -> curve): each classifier's own out-of-fold tuning, the
+    weight kept only where it gains EVIDENCE_MIN_GAIN over none."""
+    weights, curves = {}, {}
+    for name, (_, members) in by_group.items():
+        scored = members if name.startswith("family-") else [m for m in members if m.category == name]
+        best, curve = tune_evidence(scored, oof, lam, structure)
+        gain = curve[best] - curve[0.0] if curve else 0.0
+        weights[name] = best if gain >= EVIDENCE_MIN_GAIN else 0.0
+        curves[name] = {str(k): round(v, 4) for k, v in curve.items()}
+    return weights, curves
+
+
 def train_all(models: list[LabelledModel], context: bool, rounds: int, tune: bool, log=print,
               lam: float | None = None, structure: float | None = None, pooled: dict | None = None,
-              only: tuple | None = None, evidence_weight: float | None = None):
+              only: tuple | None = None, evidence_weight: dict | None = None):
     """(classifiers by name, category assignment, meta) trained on the training split only.
 
-    `lam`, `structure` and `evidence_weight` given are used as they are (no tuning for them). The
-    evidence classifier is trained with the context features only (the shipped variant).
+    `lam`, `structure` and `evidence_weight` (classifier name -> weight) given are used as they are (no
+    tuning for them). The evidence classifier is trained with the context features only (the shipped variant).
     """
     train_models = [m for m in models if m.split == "train"]
     groups, assignment = plan(train_models, pooled)
@@ -329,7 +346,7 @@ def train_all(models: list[LabelledModel], context: bool, rounds: int, tune: boo
     for name, cats in groups.items():
         members = [m for m in train_models if m.category in cats]
         by_group[name] = (roles.category(cats[0]).roles, members)
-    curve, structure_curve, evidence_curve = {}, {}, {}
+    curve, structure_curve, evidence_curve, pooled_curve = {}, {}, {}, {}
     if lam is None:
         lam = seg.DEFAULT_LAMBDA
         if tune:
@@ -339,21 +356,23 @@ def train_all(models: list[LabelledModel], context: bool, rounds: int, tune: boo
                 structure, structure_curve = tune_structure(train_models, oof, lam)
                 log(f"  same-material prior tuned on the training models: {structure}")
             if context and evidence_weight is None:
-                evidence_weight, evidence_curve = tune_evidence(train_models, oof, lam, float(structure or 0.0))
-                log(f"  evidence weight tuned on the training models: {evidence_weight}")
+                _, pooled_curve = tune_evidence(train_models, oof, lam, float(structure or 0.0))
+                evidence_weight, evidence_curve = evidence_weights(by_group, oof, lam, float(structure or 0.0))
+                log(f"  evidence weights tuned on the training models: {evidence_weight}")
     structure = float(structure or 0.0) if context else 0.0
-    evidence_weight = float(evidence_weight or 0.0) if context else 0.0
+    evidence_weight = (evidence_weight or {}) if context else {}
     classifiers = {}
     for name, (category_roles, members) in by_group.items():
         t0 = time.perf_counter()
-        clf = train(name, category_roles, members, context, rounds, lam, evidence=evidence_weight > 0)
-        classifiers[name] = replace(clf, structure=structure,
-                                    evidence_weight=evidence_weight if clf.evidence is not None else 0.0)
+        weight = float(evidence_weight.get(name, 0.0))
+        clf = train(name, category_roles, members, context, rounds, lam, evidence=weight > 0)
+        classifiers[name] = replace(clf, structure=structure, evidence_weight=weight if clf.evidence is not None else 0.0)
         log(f"  trained {name} on {len(members)} models in {time.perf_counter() - t0:.1f} s")
     meta = {"lambda": lam, "lambda_curve": {str(k): round(v, 4) for k, v in curve.items()},
             "structure": structure, "structure_curve": {str(k): round(v, 4) for k, v in structure_curve.items()},
-            "evidence_weight": evidence_weight,
-            "evidence_curve": {str(k): round(v, 4) for k, v in evidence_curve.items()},
+            "evidence_weight": {name: c.evidence_weight for name, c in classifiers.items()},
+            "evidence_curve": evidence_curve,
+            "evidence_curve_one_weight": {str(k): round(v, 4) for k, v in pooled_curve.items()},
             "context": context, "rounds": rounds, "train_models": len(train_models),
             "trained_by": "dev.train.segmentation"}
     return classifiers, assignment, meta
