@@ -53,13 +53,15 @@ from furniture_colorizer.core.database import Database
 
 BASELINES = ("one_label", "own_label")
 STRUCTURE_VARIANT = "local+global+context+structure"
-EVIDENCE_VARIANT = "with_evidence"  # the shipped vote: STRUCTURE_VARIANT and the file's evidence
-VARIANTS = tuple(seg.VARIANTS) + (STRUCTURE_VARIANT, EVIDENCE_VARIANT)
+EVIDENCE_VARIANT = "with_evidence"  # STRUCTURE_VARIANT, the evidence vote and the glass rule
+GLASS_VARIANT = "glass_rule_only"  # STRUCTURE_VARIANT and the glass rule: what classifiers without an evidence vote do
+VARIANTS = tuple(seg.VARIANTS) + (STRUCTURE_VARIANT, EVIDENCE_VARIANT, GLASS_VARIANT)
 HELD_OUT = "kenney_furniture_kit"
 OUTSIDE_SOURCES = ("quaternius", "kenney_furniture_kit")  # never trained on by the shipped classifiers
 SOURCE_KEYS = {"local": "local", "global": "global", "local+global": "local+global",
                "local+global+context": "local+global+context", STRUCTURE_VARIANT: STRUCTURE_VARIANT,
-               EVIDENCE_VARIANT: "with_evidence", "one_label": "one_label", "own_label": "components"}
+               EVIDENCE_VARIANT: "with_evidence", GLASS_VARIANT: GLASS_VARIANT, "one_label": "one_label",
+               "own_label": "components"}
 # Keys of the report another module writes (dev/eval/orientation...): carried over from the report on disk.
 OWN_KEYS = ("differences",)
 
@@ -114,13 +116,14 @@ def variant_scores(classifiers: dict, model, parts=None) -> dict:
     plain, context = classifiers["plain"], classifiers["context"]
     local, glob = plain.parts(model.features)
     shipped = context.role_scores(model.features, component_group=model.component_group)
-    with_evidence = shipped
+    with_evidence = glass_only = shipped
     if model.evidence is not None:  # as segment() scores it: the evidence vote, transparent material glass
         category_roles = seg.roles.category(model.category).roles
+        glass = seg.glass_components(model.evidence, category_roles, parts)
         with_evidence = seg.force_glass(
             context.role_scores(model.features, component_group=model.component_group,
-                                evidence_rows=model.evidence_rows),
-            seg.glass_components(model.evidence, category_roles, parts), category_roles)
+                                evidence_rows=model.evidence_rows), glass, category_roles)
+        glass_only = seg.force_glass(shipped, glass, category_roles)
     return {
         "local": local,
         "global": glob,
@@ -128,6 +131,7 @@ def variant_scores(classifiers: dict, model, parts=None) -> dict:
         "local+global+context": context.role_scores(model.features, structure=0.0),
         STRUCTURE_VARIANT: shipped,
         EVIDENCE_VARIANT: with_evidence,
+        GLASS_VARIANT: glass_only,
     }
 
 
@@ -222,7 +226,7 @@ def by_category(rows: dict) -> dict:
         image_block = image.get(category, {})
         entry = {"models": role_block["test_models"], "image_models": image_block.get("test_models", 0)}
         for key, variant in (("with_evidence", EVIDENCE_VARIANT), ("without_evidence", STRUCTURE_VARIANT),
-                             ("one_label", "one_label")):
+                             (GLASS_VARIANT, GLASS_VARIANT), ("one_label", "one_label")):
             entry[key] = {"accuracy": image_block.get(variant, {}).get("accuracy"),
                           "role_accuracy": role_block[variant]["accuracy"]}
         out[category] = entry
@@ -247,12 +251,12 @@ def tables(rows: dict) -> dict:
     """The table categories pooled (mean over models, as the sources): role accuracy with the evidence
     against the one-label baseline."""
     found = {v: [r for c, by in rows["roles"].items() if TABLE_WORD in c for r in by.get(v, [])]
-             for v in (EVIDENCE_VARIANT, STRUCTURE_VARIANT, "one_label")}
+             for v in (EVIDENCE_VARIANT, STRUCTURE_VARIANT, GLASS_VARIANT, "one_label")}
     if not found["one_label"]:
         return {"models": 0}
     acc = {v: round(seg_metrics.mean_errors(r)["accuracy"], 4) for v, r in found.items()}
     return {"models": len(found["one_label"]), "with_evidence": acc[EVIDENCE_VARIANT],
-            "without_evidence": acc[STRUCTURE_VARIANT], "one_label": acc["one_label"],
+            "without_evidence": acc[STRUCTURE_VARIANT], GLASS_VARIANT: acc[GLASS_VARIANT], "one_label": acc["one_label"],
             "margin": round(acc[EVIDENCE_VARIANT] - acc["one_label"], 4)}
 
 
@@ -264,11 +268,11 @@ def targets(sources: dict) -> dict:
     """The issue's targets, each with its figure from this run and whether it is met."""
     out = {}
     for name, block in sources.items():
-        if block["held_out"]:
-            value = block["with_evidence"]["role_accuracy"]
+        value = block["with_evidence"].get("role_accuracy" if block["held_out"] else "accuracy")
+        if value is not None and block["held_out"]:
             out[f"{name}.role_accuracy"] = _target(value, TARGETS["held_out_role_accuracy"])
-        else:
-            out[f"{name}.accuracy"] = _target(block["with_evidence"]["accuracy"], TARGETS["in_source_accuracy"])
+        elif value is not None:
+            out[f"{name}.accuracy"] = _target(value, TARGETS["in_source_accuracy"])
         t = block["tables"]
         if t.get("models"):
             out[f"{name}.tables_over_one_label"] = _target(t["margin"], TARGETS["tables_over_one_label"])
@@ -450,7 +454,7 @@ def main(argv=None) -> int:
     if psb:
         report["psb"] = psb
     files.write_json(args.report, {**foreign_keys(args.report, report), **report})
-    variants = list(VARIANTS) + list(BASELINES)
+    variants = [v for v in VARIANTS if v != GLASS_VARIANT] + list(BASELINES)  # at most 8 colours
     metric_names = {"one_minus_precision": "1-precision", "one_minus_rand_index": "1-RI", "gce": "GCE", "lce": "LCE"}
     grouped_bar_chart(args.figure, f"Segmentation of {report['test_models']} held-out models (image-guided, lower is better)",
                       list(metric_names.values()),
