@@ -28,7 +28,8 @@ SEG_SOURCES = {"sh3d": "Sweet Home 3D test models", "kenney_furniture_kit": "Ken
 SEG_VARIANTS = {"local+global": "local + global (the paper)",
                 "local+global+context": "local + global + context",
                 "without_evidence": "+ same-material prior, the file's materials ignored",
-                "with_evidence": "+ the file's materials as evidence (shipped)",
+                "glass_rule_only": "+ transparent materials are glass (shipped)",
+                "with_evidence": "+ transparent materials are glass + the learned evidence vote",
                 "one_label": "one label for everything"}
 THEME_METHODS = {"no_theme": "no theme (gamma 0)", "paper": "the paper (strength 0)",
                  "retexture_by_theme": "Retexture by Theme", "adapted": "adapted (the default strength)"}
@@ -102,13 +103,16 @@ def segmentation(r) -> list:
            "Home 3D test models: " + ", ".join(f"{c.replace('_', ' ')} {num(v, 2)}" for c, v in weakest)
            + f". A second run gave the same figures: {'yes' if seg['reproducible'] else 'no'}.",
            "", "The file's own materials (names, transparency, metal, textures; core/evidence.py) vote where each "
-           "classifier's cross-validation on its training models found them to help: "
+           "classifier's cross-validation on its training models found them to help (the shipped classifiers "
+           "have no such vote: it lost role accuracy on the test sources): "
            + (", ".join(f"{n.replace('_', ' ')} {w}" for n, w in seg["evidence_weight"].items() if w) or "nowhere")
            + ". Tables (every `*table` category) against one label for everything, by role, and the targets of "
            "this run:", ""]
-        + table(["source", "table models", "with the evidence", "without", "one label"],
-                [[SEG_SOURCES[s], t["models"], num(t["with_evidence"], 3), num(t["without_evidence"], 3),
-                  num(t["one_label"], 3)] for s in SEG_SOURCES if (t := seg["sources"][s]["tables"]).get("models")])
+        + table(["source", "table models", "with the evidence vote", "glass rule only (shipped)", "without",
+                 "one label"],
+                [[SEG_SOURCES[s], t["models"], num(t["with_evidence"], 3), num(t["glass_rule_only"], 3),
+                  num(t["without_evidence"], 3), num(t["one_label"], 3)]
+                 for s in SEG_SOURCES if (t := seg["sources"][s]["tables"]).get("models")])
         + [""] + table(["target", "this run", "goal", "met"],
                        [[k, num(v["value"], 3), num(v["target"], 2), "yes" if v["met"] else "no"]
                         for k, v in seg["targets"].items()]))
@@ -488,7 +492,7 @@ def evaluation(reports: dict) -> str:
 def headline(reports: dict) -> str:
     """The README's table: one line per evaluation, the command beside it."""
     seg, c, rec, t, b = (reports[k] for k in ("segmentation", "colorize", "recommend", "theme", "bench"))
-    shipped = "with_evidence"
+    shipped = "glass_rule_only"
     sh3d, kenney = seg["sources"]["sh3d"], seg["sources"]["kenney_furniture_kit"]
     psb_figures = reports["psb"]
     photo = c["photo"]["test"]["methods"]

@@ -101,7 +101,7 @@ def test_the_report_keeps_the_keys_another_module_wrote(tmp_path):
 
 
 def test_the_targets_say_what_each_source_reached():
-    block = {"with_evidence": {"accuracy": 0.96, "role_accuracy": 0.85},
+    block = {"glass_rule_only": {"accuracy": 0.96, "role_accuracy": 0.85},
              "tables": {"models": 3, "margin": 0.25}, "glass": {"found_share": 1.0}}
     found = evaluation.targets({"sh3d": {**block, "held_out": False}, "kenney_furniture_kit": {**block, "held_out": True}})
     assert found["sh3d.accuracy"] == {"value": 0.96, "target": 0.95, "met": True}

@@ -55,6 +55,7 @@ BASELINES = ("one_label", "own_label")
 STRUCTURE_VARIANT = "local+global+context+structure"
 EVIDENCE_VARIANT = "with_evidence"  # STRUCTURE_VARIANT, the evidence vote and the glass rule
 GLASS_VARIANT = "glass_rule_only"  # STRUCTURE_VARIANT and the glass rule: what classifiers without an evidence vote do
+SHIPPED_VARIANT = GLASS_VARIANT  # make segmentation trains no evidence vote (dev/train/segmentation.py --evidence)
 VARIANTS = tuple(seg.VARIANTS) + (STRUCTURE_VARIANT, EVIDENCE_VARIANT, GLASS_VARIANT)
 HELD_OUT = "kenney_furniture_kit"
 OUTSIDE_SOURCES = ("quaternius", "kenney_furniture_kit")  # never trained on by the shipped classifiers
@@ -148,8 +149,9 @@ def pick(classifiers_by_key: dict, category: str) -> dict | None:
 def evaluate(models, classifier_sets: dict, parts_of) -> dict:
     """rows[truth][category][variant] -> list of per-model errors; `parts_of(model)` gives the image's parts.
 
-    Also rows["confusion"][true role][predicted role] -> area (the shipped vote, with the evidence, by role)
-    and rows["glass"] -> [area of transparent-material components in categories with glass, of it labelled glass].
+    Also rows["confusion"][true role][predicted role] -> area (the shipped variant, by role)
+    and rows["glass"] -> [area of transparent-material components in categories with glass, of it labelled glass]
+    (the glass rule is in both evidence variants)
     """
     rows = {"image": defaultdict(lambda: defaultdict(list)), "roles": defaultdict(lambda: defaultdict(list)),
             "confusion": defaultdict(lambda: defaultdict(float)), "glass": [0.0, 0.0]}
@@ -166,12 +168,12 @@ def evaluate(models, classifier_sets: dict, parts_of) -> dict:
         for variant, predicted in predictions.items():
             rows["roles"][m.category][variant].append(
                 seg_metrics.segmentation_errors(m.component_role, predicted, area))
-        for truth_role, predicted, a in zip(m.component_role, predictions[EVIDENCE_VARIANT], area):
+        for truth_role, predicted, a in zip(m.component_role, predictions[SHIPPED_VARIANT], area):
             rows["confusion"][category_roles[truth_role]][category_roles[predicted]] += float(a)
         if m.evidence is not None and "glass" in category_roles:
             marked = m.evidence.transparent
             rows["glass"][0] += float(area[marked].sum())
-            rows["glass"][1] += float(area[marked & (predictions[EVIDENCE_VARIANT] ==
+            rows["glass"][1] += float(area[marked & (predictions[SHIPPED_VARIANT] ==
                                                      category_roles.index("glass"))].sum())
         parts = parts_of(m)
         truth = image_truth(m, parts)
@@ -234,7 +236,7 @@ def by_category(rows: dict) -> dict:
 
 
 def confusion(rows: dict) -> dict:
-    """True role -> predicted role -> share of the true role's area (the shipped vote, with the evidence)."""
+    """True role -> predicted role -> share of the true role's area (the shipped variant)."""
     out = {}
     for truth, predicted in sorted(rows["confusion"].items()):
         total = sum(predicted.values())
@@ -248,8 +250,8 @@ TABLE_WORD = "table"  # the categories the tables target is about: every *table*
 
 
 def tables(rows: dict) -> dict:
-    """The table categories pooled (mean over models, as the sources): role accuracy with the evidence
-    against the one-label baseline."""
+    """The table categories pooled (mean over models, as the sources): role accuracy of each variant, and the
+    shipped one's margin over the one-label baseline."""
     found = {v: [r for c, by in rows["roles"].items() if TABLE_WORD in c for r in by.get(v, [])]
              for v in (EVIDENCE_VARIANT, STRUCTURE_VARIANT, GLASS_VARIANT, "one_label")}
     if not found["one_label"]:
@@ -257,7 +259,7 @@ def tables(rows: dict) -> dict:
     acc = {v: round(seg_metrics.mean_errors(r)["accuracy"], 4) for v, r in found.items()}
     return {"models": len(found["one_label"]), "with_evidence": acc[EVIDENCE_VARIANT],
             "without_evidence": acc[STRUCTURE_VARIANT], GLASS_VARIANT: acc[GLASS_VARIANT], "one_label": acc["one_label"],
-            "margin": round(acc[EVIDENCE_VARIANT] - acc["one_label"], 4)}
+            "margin": round(acc[SHIPPED_VARIANT] - acc["one_label"], 4)}
 
 
 TARGETS = {"held_out_role_accuracy": 0.90, "tables_over_one_label": 0.20, "in_source_accuracy": 0.95,
@@ -265,10 +267,10 @@ TARGETS = {"held_out_role_accuracy": 0.90, "tables_over_one_label": 0.20, "in_so
 
 
 def targets(sources: dict) -> dict:
-    """The issue's targets, each with its figure from this run and whether it is met."""
+    """The issue's targets for the shipped variant, each with its figure from this run and whether it is met."""
     out = {}
     for name, block in sources.items():
-        value = block["with_evidence"].get("role_accuracy" if block["held_out"] else "accuracy")
+        value = block[SHIPPED_VARIANT].get("role_accuracy" if block["held_out"] else "accuracy")
         if value is not None and block["held_out"]:
             out[f"{name}.role_accuracy"] = _target(value, TARGETS["held_out_role_accuracy"])
         elif value is not None:
@@ -364,6 +366,7 @@ def run(args, log=print) -> dict:
         "widened_training": widening,
         "armchair": armchair,
         "shipped_training": args.ship,
+        "shipped_variant": SHIPPED_VARIANT,
         "categories_without_classifier": skipped,
         "assignment": {c: note for c, (_, note) in sorted(sets["plain"][1].items())},
         "lambda": {k: meta[k]["lambda"] for k in meta},

@@ -391,6 +391,9 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=ROUNDS)
     parser.add_argument("--context", choices=("on", "off"), default="on")
     parser.add_argument("--no-tune", action="store_true", help=f"keep lambda = {seg.DEFAULT_LAMBDA}")
+    parser.add_argument("--evidence", choices=("on", "off"), default="off",
+                        help="train the evidence vote too (off: make eval-seg measured it losing role accuracy on "
+                        "every test source, reports/segmentation.json with_evidence)")
     parser.add_argument("--with", dest="extra", action="append", default=None,
                         help=f"an outside source to train on too ({', '.join(EXTRA_TRAINING)}); by default none: "
                         "the widened training did not help the held-out source")
@@ -401,7 +404,8 @@ def main(argv=None) -> int:
         if source != "none":
             models += as_training(load_outside(source))
     with single_threaded():
-        classifiers, assignment, meta = train_all(models, args.context == "on", args.rounds, not args.no_tune)
+        classifiers, assignment, meta = train_all(models, args.context == "on", args.rounds, not args.no_tune,
+                                                  evidence_weight=None if args.evidence == "on" else {})
     path = seg.save_classifiers(args.out, classifiers, assignment, meta)
     print(f"wrote {path} ({len(classifiers)} classifiers for {len(assignment)} categories) "
           f"in {time.perf_counter() - t0:.0f} s")
