@@ -530,7 +530,19 @@ def headline(reports: dict) -> str:
         a = b["apartment"]
         rows.append([f"recommend and write the sample apartment ({a['objects']} objects), warm (first)",
                      f"{a['warm_s']:.2f} s ({a['cold_s']:.2f} s)", bench_link])
-    return "\n".join([HEADLINE_BEGIN, *table(["what", "figure", "measured by"], rows), HEADLINE_END])
+    return "\n".join([HEADLINE_BEGIN, *table(["what", "figure", "measured by"], rows), "",
+                      *segmentation_by_source(seg), HEADLINE_END])
+
+
+def segmentation_by_source(seg) -> list:
+    """The README's per-source table: roles right by area, with and without the file's materials read."""
+    names = {"sh3d": "Sweet Home 3D, test models", "kenney_furniture_kit": "Kenney Furniture Kit (glTF), held out",
+             "quaternius": "Quaternius (.blend), held out"}
+    rows = [[names[source], f["test_models"], pct(f["glass_rule_only"]["role_accuracy"]),
+             pct(f["without_evidence"]["role_accuracy"]), pct(f["one_label"]["role_accuracy"])]
+            for source, f in ((s, seg["sources"][s]) for s in names)]
+    return ["Parts found per source, roles right by area ([`make eval-seg`](docs/evaluation.md#segmentation)):",
+            "", *table(["source", "models", "with the file's materials", "materials ignored", "one label"], rows)]
 
 
 def readme_with_headline(readme: str, reports: dict) -> str:
