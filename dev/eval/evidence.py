@@ -72,9 +72,9 @@ def sh3d_rows(classifiers) -> list:
         if m["category"] not in glass_categories():
             continue
         path = paths.SH3D / m["source"]
-        args = Namespace(model=path, category=m["category"], unit=None, up=None)
+        args = Namespace(model=path, category=m["category"], unit=None, up=None, front=None)
         try:
-            vertices, triangles, _, _, _, evidence = cli_segment.read_obj(args)
+            vertices, triangles, _, _, _, evidence, _ = cli_segment.read_obj(args)
         except Exception as exc:  # a model fcol_segment refuses is counted, not fatal
             print(f"sh3d {m['id']}: refused ({exc})", file=sys.stderr)
             continue
@@ -92,8 +92,8 @@ def kenney_rows(classifiers) -> list:
     for m in outside["models"]:
         if m["category"] not in glass_categories():
             continue
-        args = Namespace(model=paths.DATA / "models" / m["source"], category=m["category"], unit=None, up=None)
-        vertices, triangles, _, _, _, evidence = cli_segment.read_with_blender(args)
+        args = Namespace(model=paths.DATA / "models" / m["source"], category=m["category"], unit=None, up=None, front=None)
+        vertices, triangles, _, _, _, evidence, _ = cli_segment.read_with_blender(args)
         row = glass_row(m["id"], m["category"], vertices, triangles, evidence, classifiers)
         if row:
             rows.append({**row, "split": m["split"]})
@@ -132,8 +132,8 @@ def time_cold(model: Path, category: str, with_evidence: bool = True) -> dict:
     loaded = time.perf_counter()
     cli_segment.pixel_reader()  # imports bpy, in both modes: its import also speeds numpy's first text parsing
     bpy_loaded = time.perf_counter()
-    args = Namespace(model=model, category=category, unit=None, up=None)
-    vertices, triangles, _, _, _, evidence = cli_segment.read_obj(args)
+    args = Namespace(model=model, category=category, unit=None, up=None, front=None)
+    vertices, triangles, _, _, _, evidence, _ = cli_segment.read_obj(args)
     if not with_evidence:
         evidence = None
     read = time.perf_counter()
