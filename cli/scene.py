@@ -30,7 +30,6 @@ Y_UP_TO_Z_UP = Matrix(((1, 0, 0, 0), (0, 0, 1, 0), (0, -1, 0, 0), (0, 0, 0, 1)))
 MODEL_SUFFIXES = (".obj", ".glb", ".gltf", ".fbx")
 # What a file's axes mean when nothing else tells: an OBJ is Y-up facing +Z (Sweet Home 3D, the OBJ
 # convention); a glTF or FBX is as Blender's importer turned it, Z-up facing -Y.
-OBJ_CONVENTION = ("+y", "+z")
 IMPORTED_CONVENTION = (orientation.UP, orientation.FRONT)
 
 
@@ -139,7 +138,8 @@ def _model(path: Path, category: str, unit: str | None, up: str | None, front: s
         raise ColorizerError(f"{path.name} is not a readable OBJ file: {exc}") from None
     if len(mesh.vertices) == 0 or len(mesh.triangles) == 0:
         raise ColorizerError(f"{path.name} holds no faces")
-    pose, guess = _pose(path, mesh.vertices, mesh.triangles, category, unit, up, front, OBJ_CONVENTION)
+    pose, guess = _pose(path, mesh.vertices, mesh.triangles, category, unit, up, front,
+                        orientation.OBJ_CONVENTION)
     try:
         obj = scene_builder.import_obj_as_one(path, path.stem)
     except (ValueError, RuntimeError) as exc:

@@ -65,7 +65,6 @@ def read_obj(args):
     from ..core import obj as objreader
     from ..core import orientation
     from ..core.errors import ColorizerError
-    from .scene import OBJ_CONVENTION
 
     try:
         mesh = objreader.read_obj(args.model)
@@ -77,7 +76,7 @@ def read_obj(args):
         raise ColorizerError(f"{args.model.name}: {mesh.mtl_errors[0]}")
     try:
         pose, guess = orientation.read_pose(mesh.vertices, mesh.triangles, args.category, unit=args.unit,
-                                            up=args.up, front=args.front, convention=OBJ_CONVENTION)
+                                            up=args.up, front=args.front, convention=orientation.OBJ_CONVENTION)
     except ColorizerError as exc:
         raise ColorizerError(f"{args.model.name}: {exc}") from None
     reader = pixel_reader() if any(m.texture for m in mesh.materials) else None

@@ -51,6 +51,8 @@ from .errors import ColorizerError
 AXES = {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0), "+z": (0, 0, 1), "-z": (0, 0, -1)}
 # The extension's frame: what every core module after the import assumes.
 UP, FRONT = "+z", "-y"
+# What an OBJ file implies when it says nothing: Y up, facing +Z (what Blender imports is UP, FRONT).
+OBJ_CONVENTION = ("+y", "+z")
 SAMPLES = 10_000
 HEIGHTS = 10          # bins along the height
 FOOTPRINT = 6         # cells per side of a height bin's footprint
