@@ -47,6 +47,7 @@ def test_a_material_that_says_nothing_gives_a_row_of_zeros():
     assert rows[1, col["material_area_share"]] == pytest.approx(1 / 6) and not rows[1, col["main_material"]]
 
 
+@pytest.mark.library  # the library's sofas and what their files say (make models)
 def test_the_evidence_vote_moves_only_the_components_whose_material_says_something(sofas, trained):
     model = next(m for m in sofas if m.split == "test" and m.evidence_rows is not None
                  and (m.evidence_rows[:, 0] > 0).any())
@@ -64,6 +65,7 @@ def test_the_evidence_vote_moves_only_the_components_whose_material_says_somethi
     assert np.array_equal(off, without)
 
 
+@pytest.mark.library  # the library's sofas and what their files say (make models)
 def test_the_evidence_classifier_is_saved_and_loaded_and_other_features_are_refused(sofas, trained, tmp_path):
     seg.save_classifiers(tmp_path, {"sofa": trained}, {"sofa": ("sofa", "test")}, {})
     loaded = seg.ClassifierSet.load(tmp_path).for_category("sofa")
@@ -78,6 +80,7 @@ def test_the_evidence_classifier_is_saved_and_loaded_and_other_features_are_refu
         seg.ClassifierSet.load(tmp_path)
 
 
+@pytest.mark.library  # the library's sofas and what their files say (make models)
 def test_a_says_nothing_file_segments_as_without_it_with_an_evidence_vote_on(sofas, trained, tmp_path):
     seg.save_classifiers(tmp_path, {"sofa": trained}, {"sofa": ("sofa", "test")}, {})
     classifiers = seg.ClassifierSet.load(tmp_path)
