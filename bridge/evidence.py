@@ -14,7 +14,7 @@ import numpy as np
 from ..core import evidence as core_evidence
 from ..core.errors import PaletteError
 from ..core.recolour import linear_to_srgb
-from .materials import MATERIAL_KEY, ORIGINAL_INDEX_ATTRIBUTE, node_tree
+from .materials import MATERIAL_KEY, node_tree, original_slots
 
 # Texture evidence per image, by what identifies its pixels: reading and clustering them costs ~50 ms.
 _textures: dict = {}
@@ -24,13 +24,12 @@ TEXTURE_CAPACITY = 256
 def _designer_materials(obj) -> tuple[list, np.ndarray]:
     """(material per slot, slot of each polygon) as the designer left them."""
     mesh = obj.data
-    indices = np.empty(len(mesh.polygons), dtype=np.int32)
-    state = getattr(obj, "fcol", None)
-    attr = mesh.attributes.get(ORIGINAL_INDEX_ATTRIBUTE)
-    if state is not None and state.has_originals and attr is not None:
-        attr.data.foreach_get("value", indices)
-        slots = [item.material if item.link == "OBJECT" else item.data_material for item in state.originals]
+    recorded = original_slots(obj) if getattr(obj, "fcol", None) is not None else None
+    if recorded is not None:
+        slots = [material if link == "OBJECT" else data_material for data_material, material, link in recorded[0]]
+        indices = recorded[1]
     else:
+        indices = np.empty(len(mesh.polygons), dtype=np.int32)
         mesh.polygons.foreach_get("material_index", indices)
         slots = [slot.material for slot in obj.material_slots]
     slots = [None if _ours(m) else m for m in slots]

@@ -14,6 +14,7 @@ anew (the stale one keeps its wearers and is purged once nobody wears it).
 """
 
 import json
+import zlib
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -29,7 +30,16 @@ from . import modes, uv
 MATERIAL_KEY = "fcol_material"  # unique per swatch and tint: finds the material again
 SWATCH_ID = "fcol_swatch"  # the library swatch a material shows; absent on flat colours
 TINT = "fcol_tint"  # the colour a swatch material is written in (hex); absent when written as it is
-ORIGINAL_INDEX_ATTRIBUTE = "fcol_original_material_index"
+# Per face: its slot before the object's first change, as RECORD_STRIDE * the record's token + slot + 1. A face
+# joined in later holds 0 (a join fills a face attribute its object lacked with 0) or another record's token
+# (an object colorized on its own); either wears what it had, as its own object's record went with the join.
+ORIGINAL_INDEX_ATTRIBUTE = "fcol_original_slot"
+LEGACY_INDEX_ATTRIBUTE = "fcol_original_material_index"  # older files: the slot as it is, every face recorded
+RECORD_TOKEN = "fcol_record_token"  # on obj.fcol: the token of the record its faces carry
+RECORD_STRIDE = 1 << 15  # above Blender's 32,767 slots per object
+# Per face: which material it wore before the first change, by name (name_code), so that the faces of an
+# object colorized on its own and then joined in get their own materials back while these still exist.
+ORIGINAL_MATERIAL_ATTRIBUTE = "fcol_original_material"
 ORIGINAL_MESH = "fcol_original_mesh"  # on obj.fcol: the shared mesh the object had before its own copy
 IMAGE_STAMP = "fcol_image_stamp"  # on a swatch material and its image: the file's size and time when read
 BOX_SUFFIX = "#box"  # the key of a material's box-mapped variant (bridge/uv.BOX)
@@ -495,11 +505,81 @@ def prepare_for_write(obj):
         mesh = obj.data
         indices = np.empty(len(mesh.polygons), dtype=np.int32)
         mesh.polygons.foreach_get("material_index", indices)
+        legacy = mesh.attributes.get(LEGACY_INDEX_ATTRIBUTE)
+        if legacy is not None:
+            mesh.attributes.remove(legacy)
         attr = mesh.attributes.get(ORIGINAL_INDEX_ATTRIBUTE) or mesh.attributes.new(
             ORIGINAL_INDEX_ATTRIBUTE, "INT", "FACE"
         )
-        attr.data.foreach_set("value", indices)
+        token = _record_token(obj)
+        state[RECORD_TOKEN] = token
+        attr.data.foreach_set("value", token * RECORD_STRIDE + indices + 1)
+        codes = np.array([name_code(slot.material) for slot in obj.material_slots] or [0], dtype=np.int32)
+        worn = mesh.attributes.get(ORIGINAL_MATERIAL_ATTRIBUTE) or mesh.attributes.new(
+            ORIGINAL_MATERIAL_ATTRIBUTE, "INT", "FACE"
+        )
+        worn.data.foreach_set("value", codes[np.clip(indices, 0, len(codes) - 1)])
         state.has_originals = True
+
+
+def name_code(material) -> int:
+    """A material's name as a positive int32 (0 for an empty slot)."""
+    return 0 if material is None else zlib.crc32(material.name.encode("utf-8")) % (2**31 - 1) + 1
+
+
+def _record_token(obj) -> int:
+    """A token for the object's record, the same for the same object and mesh names (so two runs write the
+    same file), different between objects that may be joined later."""
+    return zlib.crc32(f"{obj.name}\x00{obj.data.name}".encode("utf-8")) % (2**31 // RECORD_STRIDE - 2) + 1
+
+
+def original_slots(obj) -> tuple[list, np.ndarray] | None:
+    """What the object wore before its first change: ([(data material, object material, link)] per slot,
+    slot per polygon), or None where it has no record.
+
+    Faces joined in since the record are given slots after the recorded
+    ones: the material they wore before their own object was first changed,
+    where that object had a record and the material still exists, else
+    what they wear now.
+    """
+    state = obj.fcol
+    mesh = obj.data
+    if not state.has_originals:
+        return None
+    slots = [(item.data_material, item.material, item.link) for item in state.originals]
+    n = len(mesh.polygons)
+    values = np.empty(n, dtype=np.int64)
+    legacy = mesh.attributes.get(LEGACY_INDEX_ATTRIBUTE)
+    attr = mesh.attributes.get(ORIGINAL_INDEX_ATTRIBUTE)
+    if attr is None and legacy is None:
+        return None
+    if attr is None:
+        legacy.data.foreach_get("value", values)
+        return slots, np.clip(values, 0, max(len(slots) - 1, 0)).astype(np.int32)
+    attr.data.foreach_get("value", values)
+    token = int(state.get(RECORD_TOKEN, 0))
+    ours = (values // RECORD_STRIDE == token) & (values % RECORD_STRIDE >= 1)
+    indices = np.clip(values % RECORD_STRIDE - 1, 0, max(len(slots) - 1, 0)).astype(np.int32)
+    if not ours.all():
+        now = np.empty(n, dtype=np.int32)
+        mesh.polygons.foreach_get("material_index", now)
+        worn = [slot.material for slot in obj.material_slots] or [None]
+        codes = np.zeros(n, dtype=np.int32)
+        if ORIGINAL_MATERIAL_ATTRIBUTE in mesh.attributes:
+            mesh.attributes[ORIGINAL_MATERIAL_ATTRIBUTE].data.foreach_get("value", codes)
+        by_code = {name_code(m): m for m in bpy.data.materials}
+        kept = {}
+        for face in np.flatnonzero(~ours):
+            had = by_code.get(int(codes[face])) if values[face] else None  # 0: its object had no record
+            material = had if had is not None else worn[min(int(now[face]), len(worn) - 1)]
+            if material not in kept:
+                same = next((i for i, s in enumerate(slots) if s[0] == material and s[2] == "DATA"), None)
+                if same is None:
+                    slots.append((material, None, "DATA"))
+                    same = len(slots) - 1
+                kept[material] = same
+            indices[face] = kept[material]
+    return slots, indices
 
 
 remember_originals = prepare_for_write  # the older name
@@ -568,8 +648,9 @@ def _forget_originals(obj) -> None:
     shared = state.get(ORIGINAL_MESH)
     if shared is not None and _same_geometry(obj.data, shared):
         _swap_back(obj, shared)
-    if ORIGINAL_MESH in state:
-        del state[ORIGINAL_MESH]
+    for key in (ORIGINAL_MESH, RECORD_TOKEN):
+        if key in state:
+            del state[key]
     state.originals.clear()
     state.slots.clear()
     state.has_originals = False
@@ -577,19 +658,20 @@ def _forget_originals(obj) -> None:
 
 def _restore_in_place(obj):
     """The recorded slots, links and polygon indices on the object's own mesh; the FCOL UV layer removed."""
-    state = obj.fcol
     mesh = obj.data
+    recorded = original_slots(obj)
+    slots = recorded[0] if recorded else [(item.data_material, item.material, item.link) for item in obj.fcol.originals]
     _drop_object_materials(obj)
     mesh.materials.clear()
-    for item in state.originals:
-        mesh.materials.append(item.data_material)
+    for data_material, _, _ in slots:
+        mesh.materials.append(data_material)
     _restore_links(obj)
-    attr = mesh.attributes.get(ORIGINAL_INDEX_ATTRIBUTE)
-    if attr is not None:
-        indices = np.empty(len(mesh.polygons), dtype=np.int32)
-        attr.data.foreach_get("value", indices)
-        mesh.attributes.remove(attr)
-        mesh.polygons.foreach_set("material_index", indices)
+    for name in (ORIGINAL_INDEX_ATTRIBUTE, ORIGINAL_MATERIAL_ATTRIBUTE, LEGACY_INDEX_ATTRIBUTE):
+        attr = mesh.attributes.get(name)
+        if attr is not None:
+            mesh.attributes.remove(attr)
+    if recorded:
+        mesh.polygons.foreach_set("material_index", recorded[1])
     bridge_mesh.remove_colorized_components(mesh)
     uv.remove_uv_layer(obj)
     mesh.update()

@@ -203,6 +203,49 @@ def test_joined_objects_restore_without_colorizing_again(room):
     assert consistent(sofa) == []
 
 
+def _face_materials(obj) -> list:
+    """The material each face wears, by name."""
+    indices = np.empty(len(obj.data.polygons), dtype=np.int32)
+    obj.data.polygons.foreach_get("material_index", indices)
+    names = [s.material.name if s.material else None for s in obj.material_slots]
+    return [names[i] for i in indices]
+
+
+@pytest.mark.parametrize("armchair_colorized", [False, True])
+def test_faces_joined_into_a_colorized_object_get_their_own_materials_back(empty_scene, armchair_colorized):
+    room = build_room()
+    sofa, armchair = room["Sofa"], room["Armchair"]
+    before = _face_materials(sofa) + _face_materials(armchair)
+    if armchair_colorized:
+        only(armchair)
+        assert bpy.ops.fcol.colorize_by_image(image_object=_armchair_image()) == {"FINISHED"}
+    only(sofa)
+    assert colorize_sofa() == {"FINISHED"}
+    only(sofa, armchair)
+    assert bpy.ops.object.join() == {"FINISHED"}
+    only(sofa)
+    assert bpy.ops.fcol.restore_originals() == {"FINISHED"}
+    assert _face_materials(sofa) == before
+    assert consistent(sofa) == []
+    assert not [s for s in sofa.material_slots if s.material is not None and materials.MATERIAL_KEY in s.material]
+
+
+def test_a_record_written_before_joins_were_told_apart_still_restores(room):
+    """Files saved by the earlier release hold each face's original slot as it is, in another attribute."""
+    sofa = room["Sofa"]
+    mesh = sofa.data
+    values = np.empty(len(mesh.polygons), dtype=np.int64)
+    mesh.attributes[materials.ORIGINAL_INDEX_ATTRIBUTE].data.foreach_get("value", values)
+    for name in (materials.ORIGINAL_INDEX_ATTRIBUTE, materials.ORIGINAL_MATERIAL_ATTRIBUTE):
+        mesh.attributes.remove(mesh.attributes[name])
+    del sofa.fcol[materials.RECORD_TOKEN]
+    legacy = mesh.attributes.new(materials.LEGACY_INDEX_ATTRIBUTE, "INT", "FACE")
+    legacy.data.foreach_set("value", (values % materials.RECORD_STRIDE - 1).astype(np.int32))
+    only(sofa)
+    assert bpy.ops.fcol.restore_originals() == {"FINISHED"}
+    assert object_hashes(sofa) == room["before"]
+
+
 def _armchair_image():
     from furniture_colorizer.bridge import colorization
 
