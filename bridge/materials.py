@@ -360,6 +360,9 @@ _stats_memo: dict = {}
 # (its path, modification time, size, dimensions and Blender's version name it), appended as images are
 # first seen. A recommendation meets some ten new swatch images per theme, 2-3 ms of pixels each.
 STATS_FILE = "swatch_stats.jsonl"
+# Past this many lines the file is rewritten with the newest entries whose files are still as they were, so it
+# does not grow with every swatch file that was ever changed or moved.
+STATS_CAPACITY = 4096
 _stats_disk: dict | None = None
 
 
@@ -373,21 +376,32 @@ def _stats_file_key(image) -> str | None:
     """The image's file as image_stats reads it; None for an image without one (packed, generated)."""
     if image.packed_file is not None or image.source != "FILE":
         return None
-    path = Path(bpy.path.abspath(image.filepath))
     try:
+        path = Path(bpy.path.abspath(image.filepath)).resolve()  # one key for the file however it is reached
         st = path.stat()
-    except OSError:
+    except (OSError, RuntimeError):
         return None
     return "|".join(str(v) for v in (path, st.st_mtime_ns, st.st_size, tuple(image.size), image.channels,
                                      image.is_float, image.colorspace_settings.name, bpy.app.version_string))
+
+
+def _still_there(key: str) -> bool:
+    """Whether the file a key was made from still has the time and size it had."""
+    try:
+        path, mtime, size = key.rsplit("|", 7)[0:3]  # a path may hold "|"; the seven fields after it cannot
+        st = Path(path).stat()
+    except (OSError, ValueError):
+        return False
+    return str(st.st_mtime_ns) == mtime and str(st.st_size) == size
 
 
 def _stats_on_disk() -> dict:
     global _stats_disk
     if _stats_disk is None:
         _stats_disk = {}
+        path = _stats_path()
         try:
-            lines = _stats_path().read_text(encoding="utf-8").splitlines()
+            lines = path.read_text(encoding="utf-8").splitlines()
         except (OSError, UnicodeDecodeError):
             lines = []
         for line in lines:
@@ -397,12 +411,31 @@ def _stats_on_disk() -> dict:
                                                          float(y_std))
             except (ValueError, TypeError):
                 continue  # a damaged line is computed again, never trusted
+        if len(lines) > STATS_CAPACITY:
+            _compact(path)
     return _stats_disk
+
+
+def _stats_line(key: str, stats) -> str:
+    return json.dumps([key, [float(v) for v in stats.mean], stats.luminance_mean, stats.luminance_std])
+
+
+def _compact(path: Path) -> None:
+    """Keep the newest half of STATS_CAPACITY entries whose files are unchanged, in memory and in the file."""
+    global _stats_disk
+    live = [(k, v) for k, v in _stats_disk.items() if _still_there(k)][-(STATS_CAPACITY // 2):]
+    _stats_disk = dict(live)
+    try:
+        part = path.with_name(path.name + ".part")
+        part.write_text("".join(_stats_line(k, v) + "\n" for k, v in live), encoding="utf-8")
+        part.replace(path)
+    except OSError:
+        pass  # a read-only folder: the file stays as it was
 
 
 def _remember_on_disk(key: str, stats) -> None:
     _stats_on_disk()[key] = stats
-    line = json.dumps([key, [float(v) for v in stats.mean], stats.luminance_mean, stats.luminance_std])
+    line = _stats_line(key, stats)
     try:
         path = _stats_path()
         path.parent.mkdir(parents=True, exist_ok=True)

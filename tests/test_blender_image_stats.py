@@ -72,3 +72,31 @@ def test_a_changed_file_is_computed_again_and_a_damaged_line_ignored(empty_scene
     second = materials.image_stats(image)
     _same(second, _pixel_by_pixel(image))
     assert not np.array_equal(first.mean, second.mean)
+
+
+def test_the_file_is_compacted_to_the_files_still_as_they_were(empty_scene, stats_file, monkeypatch, tmp_path):
+    swatches = sorted(library.get_library().swatches, key=lambda s: s.id)[:3]
+    images = [bpy.data.images.load(str(s.image_path), check_existing=True) for s in swatches]
+    computed = [materials.image_stats(image) for image in images]
+    live = stats_file.read_text().splitlines()
+    gone = tmp_path / "gone.png"
+    stale = [materials._stats_line(f"{gone}|{k}|10|(4, 4)|4|False|sRGB|5.0.1", computed[0]) for k in range(20)]
+    stats_file.write_text("\n".join(stale[:10] + live + stale[10:]) + "\n")
+    monkeypatch.setattr(materials, "STATS_CAPACITY", 16)
+    _forget(monkeypatch)
+    monkeypatch.setattr(recolour.TextureStats, "of_linear_pixels", None)  # the live ones are read back
+    for image, stats in zip(images, computed):
+        _same(materials.image_stats(image), stats)
+    assert stats_file.read_text().splitlines() == live
+
+
+def test_one_file_reached_by_two_paths_is_one_entry(empty_scene, stats_file, tmp_path):
+    swatch = sorted(library.get_library().swatches, key=lambda s: s.id)[0]
+    folder = tmp_path / "swatches"
+    folder.mkdir()
+    shutil.copyfile(swatch.image_path, folder / swatch.image_path.name)
+    (tmp_path / "other").mkdir()
+    roundabout = tmp_path / "other" / ".." / "swatches" / swatch.image_path.name
+    for path in (folder / swatch.image_path.name, roundabout):
+        materials.image_stats(bpy.data.images.load(str(path), check_existing=False))
+    assert len(stats_file.read_text().splitlines()) == 1
