@@ -206,22 +206,30 @@ def from_photo(objects, photo, options: Options, *, box=None, confirm: bool = Fa
 
 
 def _write_partials(masks) -> list:
-    """Each (reading, path) mask written whole to a hidden file beside its path; the hidden files. A failed
-    write is a ColorizerError naming the path, and leaves none of them."""
-    partials = []
+    """Each (reading, path) mask written whole to a hidden file beside its path; the hidden files, then the
+    folders made for them. A failed write is a ColorizerError naming the path, and leaves none of them."""
+    partials, folders = [], []
     for reading, target in masks:
+        folders.extend(f for f in reversed(target.parents) if not f.exists() and f not in folders)
         partials.append(target.with_name(f".{target.stem}.partial{os.getpid()}{target.suffix}"))
         try:
             reading.write_mask(partials[-1])
         except OSError as exc:
-            _remove(partials)
+            _remove(partials + folders)
             raise ColorizerError(f"could not write the mask {target}: {exc.strerror or exc}") from None
-    return partials
+    return partials + folders
 
 
 def _remove(paths) -> None:
+    """The files, then the folders (deepest first) where nothing else was put in them since."""
     for leftover in paths:
-        leftover.unlink(missing_ok=True)
+        if not leftover.is_dir():
+            leftover.unlink(missing_ok=True)
+    for folder in sorted((p for p in paths if p.is_dir()), key=lambda p: len(p.parts), reverse=True):
+        try:
+            folder.rmdir()
+        except OSError:
+            pass  # something else is in it now
 
 
 @one_thread_while

@@ -208,6 +208,11 @@ def test_a_refused_colorize_from_photo_writes_no_mask(room, tmp_path):
     with pytest.raises(ColorizerError, match="swatch image .* cannot be read"):
         colorize.from_photo([armchair], PHOTO, app.Options(library_path=str(library)), mask_path=masks / "read.png")
     assert list(masks.iterdir()) == [] and _look([armchair]) == before
+    # asked for in folders that are not there yet: they are not left behind either
+    with pytest.raises(ColorizerError, match="swatch image .* cannot be read"):
+        colorize.from_photo([armchair], PHOTO, app.Options(library_path=str(library)),
+                            mask_path=masks / "new" / "deeper" / "read.png")
+    assert list(masks.iterdir()) == [] and _look([armchair]) == before
 
 
 def test_a_photo_of_something_else_is_refused_unless_confirmed(room):
