@@ -232,3 +232,49 @@ def test_the_report_copies_the_psb_accuracies_or_says_why_not(tmp_path):
     assert any("table" in line for line in lines)
     assert evaluation.psb_block(tmp_path / "missing.json", log=lines.append) is None
     assert "could not be read" in lines[-1]
+
+
+def test_the_outside_overrides_name_components_known_roles_and_say_why():
+    # An override outside the vocabulary is ignored, so a typo in the reviewed file would pass unseen.
+    from dev.build import outside_models
+    from furniture_colorizer.core import roles
+
+    known = {r for c in roles.CATEGORIES for r in c.roles}
+    overrides = outside_models.load_overrides()
+    assert overrides, "the reviewed outside overrides file is missing"
+    for model_id, entries in overrides.items():
+        assert model_id.split("-")[0] in {tag for tag, _, _ in outside_models.SOURCES.values()}, model_id
+        assert entries.get("_note"), f"{model_id}: every override says why"
+        for key, role in entries.items():
+            if key.startswith("_"):
+                continue
+            assert key.isdigit() or key.startswith("material:"), (model_id, key)
+            assert role in known, (model_id, key, role)
+
+
+@pytest.mark.library
+def test_outside_beds_sofas_and_cases_follow_the_written_conventions():
+    # docs/conventions.md: a cover's turned-down fold is bedclothes and the feet under a bed frame are legs;
+    # a sofa's platform under the seat cushions is its frame; a case's knobs and bars are handles, not the
+    # door or drawer they sit on, and a counter slab over the carcass is its top.
+    roles_of = {}
+    for source in ("kenney_furniture_kit", "quaternius"):
+        index = json.loads((OUTSIDE / source / "index.json").read_text())
+        for record in index["models"]:
+            roles_of[record["id"]] = record
+    bed = [c["role"] for c in roles_of["kenney-bedDouble"]["components"]]
+    assert bed[7] == "bedclothes" and bed[2:6] == ["legs"] * 4
+    assert "headboard" not in {c["role"] for c in roles_of["quaternius-Mar_2016-Bed"]["components"]}
+    for sofa in ("Sofa", "Sofa2", "Sofa3"):
+        assert roles_of[f"quaternius-March_2019-{sofa}"]["components"][0]["role"] == "frame", sofa
+    assert roles_of["kenney-kitchenCabinet"]["components"][4]["role"] == "top"
+    cases = {"nightstand", "cabinet", "wardrobe", "bookcase", "tv_stand"}
+    for model_id, record in roles_of.items():
+        if record["category"] not in cases:
+            continue
+        for c in record["components"]:
+            group = record["groups"][c["group"]].lower()
+            material = record["materials"][c["material"]]["name"].lower()
+            own_part = group != record["catalog_name"].lower()  # not the root object named after the model
+            if material.startswith("metal") and own_part and ("door" in group or "drawer" in group):
+                assert c["role"] == "handle", (model_id, group, material, c["role"])
