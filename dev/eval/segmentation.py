@@ -17,7 +17,9 @@ training), and scores, component by component and weighted by area
 for the variants local, global, local+global (the paper),
 local+global+context, and local+global+context+structure (the same-material
 prior), beside two trivial baselines: one label for everything, and every
-component its own label.
+component its own label. The variant with_names (measured, not shipped) adds the
+designer's part names (dev/eval/name_vote.py); sources.<name>.names says how circular
+that measure is.
 
 Two ground truths:
   image    the parts an image of the model shows: for Sweet Home 3D its own
@@ -45,7 +47,7 @@ import numpy as np
 
 from dev import files, paths
 from dev.args import Parser
-from dev.eval import seg_metrics
+from dev.eval import name_vote, seg_metrics
 from dev.svg_chart import grouped_bar_chart
 from dev.train import segmentation as training
 from furniture_colorizer.core import segmentation as seg
@@ -56,12 +58,14 @@ STRUCTURE_VARIANT = "local+global+context+structure"
 EVIDENCE_VARIANT = "with_evidence"  # STRUCTURE_VARIANT, the evidence vote and the glass rule
 GLASS_VARIANT = "glass_rule_only"  # STRUCTURE_VARIANT and the glass rule: what classifiers without an evidence vote do
 SHIPPED_VARIANT = GLASS_VARIANT  # make segmentation trains no evidence vote (dev/train/segmentation.py --evidence)
-VARIANTS = tuple(seg.VARIANTS) + (STRUCTURE_VARIANT, EVIDENCE_VARIANT, GLASS_VARIANT)
+NAMES_VARIANT = "with_names"  # GLASS_VARIANT and the designer's part names (dev/eval/name_vote.py): measured, not shipped
+VARIANTS = tuple(seg.VARIANTS) + (STRUCTURE_VARIANT, EVIDENCE_VARIANT, GLASS_VARIANT, NAMES_VARIANT)
 HELD_OUT = "kenney_furniture_kit"
 OUTSIDE_SOURCES = ("quaternius", "kenney_furniture_kit")  # never trained on by the shipped classifiers
 SOURCE_KEYS = {"local": "local", "global": "global", "local+global": "local+global",
                "local+global+context": "local+global+context", STRUCTURE_VARIANT: STRUCTURE_VARIANT,
-               EVIDENCE_VARIANT: "with_evidence", GLASS_VARIANT: GLASS_VARIANT, "one_label": "one_label",
+               EVIDENCE_VARIANT: "with_evidence", GLASS_VARIANT: GLASS_VARIANT, NAMES_VARIANT: NAMES_VARIANT,
+               "one_label": "one_label",
                "own_label": "components"}
 # Keys of the report another module writes (dev/eval/orientation...): carried over from the report on disk.
 OWN_KEYS = ("differences",)
@@ -117,7 +121,7 @@ def variant_scores(classifiers: dict, model, parts=None) -> dict:
     plain, context = classifiers["plain"], classifiers["context"]
     local, glob = plain.parts(model.features)
     shipped = context.role_scores(model.features, component_group=model.component_group)
-    with_evidence = glass_only = shipped
+    with_evidence = glass_only = with_names = shipped
     if model.evidence is not None:  # as segment() scores it: the evidence vote, transparent material glass
         category_roles = seg.roles.category(model.category).roles
         glass = seg.glass_components(model.evidence, category_roles, parts)
@@ -125,6 +129,8 @@ def variant_scores(classifiers: dict, model, parts=None) -> dict:
             context.role_scores(model.features, component_group=model.component_group,
                                 evidence_rows=model.evidence_rows), glass, category_roles)
         glass_only = seg.force_glass(shipped, glass, category_roles)
+        # The part names first, then the glass rule: a transparent pane is glass whatever its group says.
+        with_names = seg.force_glass(name_vote.vote(shipped, name_vote.named_roles(model)), glass, category_roles)
     return {
         "local": local,
         "global": glob,
@@ -133,6 +139,7 @@ def variant_scores(classifiers: dict, model, parts=None) -> dict:
         STRUCTURE_VARIANT: shipped,
         EVIDENCE_VARIANT: with_evidence,
         GLASS_VARIANT: glass_only,
+        NAMES_VARIANT: with_names,
     }
 
 
@@ -154,7 +161,7 @@ def evaluate(models, classifier_sets: dict, parts_of) -> dict:
     (the glass rule is in both evidence variants)
     """
     rows = {"image": defaultdict(lambda: defaultdict(list)), "roles": defaultdict(lambda: defaultdict(list)),
-            "confusion": defaultdict(lambda: defaultdict(float)), "glass": [0.0, 0.0]}
+            "confusion": defaultdict(lambda: defaultdict(float)), "glass": [0.0, 0.0], "names": [0.0, 0.0, 0.0]}
     for m in models:
         chosen = pick(classifier_sets, m.category)
         if chosen is None:
@@ -168,6 +175,9 @@ def evaluate(models, classifier_sets: dict, parts_of) -> dict:
         for variant, predicted in predictions.items():
             rows["roles"][m.category][variant].append(
                 seg_metrics.segmentation_errors(m.component_role, predicted, area))
+        fired, agreeing = name_vote.agreement(name_vote.named_roles(m), m.component_role, area)
+        rows["names"] = [rows["names"][0] + fired / area.sum(), rows["names"][1] + agreeing / area.sum(),
+                         rows["names"][2] + 1]
         for truth_role, predicted, a in zip(m.component_role, predictions[SHIPPED_VARIANT], area):
             rows["confusion"][category_roles[truth_role]][category_roles[predicted]] += float(a)
         if m.evidence is not None and "glass" in category_roles:
@@ -217,6 +227,11 @@ def source_block(rows: dict, held_out: bool) -> dict:
     block["models_with_evidence"] = rows.get("models_with_evidence")
     marked, found = rows["glass"]
     block["glass"] = {"transparent_area": round(marked, 4), "found_share": round(found / marked, 4) if marked else None}
+    fired, agreeing, n_models = rows["names"]
+    # How circular with_names is: the mean share of a model's area its part names vote on, and of it the share
+    # labelled with the named role already (labels made from the same names agree by construction).
+    block["names"] = {"fired_area_share": round(fired / n_models, 4) if n_models else None,
+                      "agreement": round(agreeing / fired, 4) if fired else None}
     return block
 
 
@@ -228,7 +243,7 @@ def by_category(rows: dict) -> dict:
         image_block = image.get(category, {})
         entry = {"models": role_block["test_models"], "image_models": image_block.get("test_models", 0)}
         for key, variant in (("with_evidence", EVIDENCE_VARIANT), ("without_evidence", STRUCTURE_VARIANT),
-                             (GLASS_VARIANT, GLASS_VARIANT), ("one_label", "one_label")):
+                             (GLASS_VARIANT, GLASS_VARIANT), (NAMES_VARIANT, NAMES_VARIANT), ("one_label", "one_label")):
             entry[key] = {"accuracy": image_block.get(variant, {}).get("accuracy"),
                           "role_accuracy": role_block[variant]["accuracy"]}
         out[category] = entry
@@ -253,12 +268,13 @@ def tables(rows: dict) -> dict:
     """The table categories pooled (mean over models, as the sources): role accuracy of each variant, and the
     shipped one's margin over the one-label baseline."""
     found = {v: [r for c, by in rows["roles"].items() if TABLE_WORD in c for r in by.get(v, [])]
-             for v in (EVIDENCE_VARIANT, STRUCTURE_VARIANT, GLASS_VARIANT, "one_label")}
+             for v in (EVIDENCE_VARIANT, STRUCTURE_VARIANT, GLASS_VARIANT, NAMES_VARIANT, "one_label")}
     if not found["one_label"]:
         return {"models": 0}
     acc = {v: round(seg_metrics.mean_errors(r)["accuracy"], 4) for v, r in found.items()}
     return {"models": len(found["one_label"]), "with_evidence": acc[EVIDENCE_VARIANT],
-            "without_evidence": acc[STRUCTURE_VARIANT], GLASS_VARIANT: acc[GLASS_VARIANT], "one_label": acc["one_label"],
+            "without_evidence": acc[STRUCTURE_VARIANT], GLASS_VARIANT: acc[GLASS_VARIANT],
+            NAMES_VARIANT: acc[NAMES_VARIANT], "one_label": acc["one_label"],
             "margin": round(acc[SHIPPED_VARIANT] - acc["one_label"], 4)}
 
 
@@ -457,7 +473,7 @@ def main(argv=None) -> int:
     if psb:
         report["psb"] = psb
     files.write_json(args.report, {**foreign_keys(args.report, report), **report})
-    variants = [v for v in VARIANTS if v != GLASS_VARIANT] + list(BASELINES)  # at most 8 colours
+    variants = [v for v in VARIANTS if v not in (GLASS_VARIANT, NAMES_VARIANT)] + list(BASELINES)  # at most 8 colours
     metric_names = {"one_minus_precision": "1-precision", "one_minus_rand_index": "1-RI", "gce": "GCE", "lce": "LCE"}
     grouped_bar_chart(args.figure, f"Segmentation of {report['test_models']} held-out models (image-guided, lower is better)",
                       list(metric_names.values()),
