@@ -33,10 +33,12 @@ SHEETS = {
         "sh3d-scopia-kids_wooden_desk", "sh3d-blendswap-cc0-lbDesk", "quaternius-March_2019-Desk")),
     "seating": ("seating: cushions on a frame", (
         "sh3d-blendswap-cc0-chairWithCushion", "sh3d-scopia-bar_chair", "sh3d-katorlegaz-office-chair",
-        "sh3d-blendswap-ccby-armChair2", "sh3d-scopia-simple_sofa", "sh3d-blendswap-cc0-couch")),
+        "sh3d-blendswap-ccby-armChair2", "sh3d-scopia-simple_sofa", "sh3d-blendswap-cc0-couch",
+        "quaternius-March_2019-Sofa2")),
     "others": ("beds, cases, lamps, curtains, rugs", (
         "sh3d-blendswap-cc0-bed1", "sh3d-default-glassDoorCabinet", "sh3d-blendswap-ccby-wardrobe",
-        "sh3d-scopia-table_lamp", "sh3d-default-curtains", "kenney-rugRectangle")),
+        "sh3d-scopia-table_lamp", "sh3d-default-curtains", "kenney-rugRectangle",
+        "kenney-bedDouble", "quaternius-Oct_2017-Bed", "kenney-kitchenCabinetDrawer")),
 }
 CELL = 120
 COLUMNS = 3
