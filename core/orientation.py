@@ -32,8 +32,10 @@ size, what it says of each up axis is taken off its score (`size_misfit`,
 core/units.up_misfits): that helps files in a real unit, not unit boxes.
 
 The file's own convention (the turn an importer already applies) is kept
-unless another turn scores better by CONVENTION_MARGIN (FLIP_MARGIN to turn
-it upside down): a file that is already right is not turned on a near tie.
+unless another reading scores better by a margin (`Margins`: to tip it onto
+a side, to turn it upside down, to face it another way), chosen with the
+weights on the train split: a file that is already right is not turned on a
+near tie.
 
 Pure numpy.
 """
@@ -60,10 +62,6 @@ SLICE_CELLS = 12      # cells per side of the floor and top slices' footprints
 SLICE = 0.03          # share of the height (or depth) that counts as the bottom, top, front or back slice
 FLOOR = 0.02          # share of the height that touches the floor
 DEPTHS, BANDS = 8, 4  # front-to-back bins, height bands of the front features
-CONVENTION_MARGIN = 1.0   # logit: how much better another turn must score than the file's convention
-# Exporters swap Y and Z but hardly ever write a model upside down: turning the convention's up axis over
-# takes more (a box reads much the same either way up).
-FLIP_MARGIN = 3.0
 SIZE_WEIGHT = 2.0         # logit per unit of size misfit (capped at 1) taken off an up axis the size rules out
 BUNDLED = Path(__file__).resolve().parents[1] / "database" / "orientation"
 
@@ -166,14 +164,17 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
         return pts
 
     def half(chain):
+        # plain floats: np.cross per point pair took most of the pose's time
         out = []
-        for q in chain:
-            while len(out) >= 2 and np.cross(out[-1] - out[-2], q - out[-2]) <= 0:
+        for x, y in chain:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (y - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (x - out[-2][0])) <= 0:
                 out.pop()
-            out.append(q)
+            out.append((x, y))
         return out
 
-    lower, upper = half(pts), half(pts[::-1])
+    listed = pts.tolist()
+    lower, upper = half(listed), half(listed[::-1])
     return np.array(lower[:-1] + upper[:-1])
 
 
@@ -227,18 +228,34 @@ def front_features(points, normal_sq, up: str, front: str) -> np.ndarray:
 # --- the scores --------------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
+class Margins:
+    """How much better (logit) another reading must score than the file's convention to be taken.
+
+    Exporters swap Y and Z but hardly ever write a model upside down, so turning the convention's up
+    axis over (`flip`) may take more than tipping it onto a side (`up`); `front`: another front, once up
+    is known. Chosen by dev.build.orientation on the train split, kept in scorer.json.
+    """
+    up: float
+    flip: float
+    front: float
+
+
+@dataclass(frozen=True)
 class Scorer:
     categories: tuple        # the categories with weights of their own
     up: np.ndarray           # (1 + len(categories), n_up_features): shared weights, then each category's
     front: np.ndarray        # (1 + len(categories), n_front_features)
+    margins: Margins
 
     @classmethod
     def load(cls, folder: Path = BUNDLED) -> "Scorer":
         path = Path(folder) / "scorer.json"
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
+            margins = data["margins"]
             out = cls(tuple(data["categories"]), np.asarray(data["up"], dtype=np.float64),
-                      np.asarray(data["front"], dtype=np.float64))
+                      np.asarray(data["front"], dtype=np.float64),
+                      Margins(float(margins["up"]), float(margins["flip"]), float(margins["front"])))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise OrientationError(f"no usable orientation scorer at {path}: {exc}") from None
         if out.up.shape[0] != len(out.categories) + 1 or out.front.shape[0] != len(out.categories) + 1:
@@ -281,6 +298,35 @@ def front_scores(points, normal_sq, up: str, category: str | None, scorer: Score
     return {f: float(front_features(points, normal_sq, up, f) @ w) for f in fronts_of(up)}
 
 
+def decide_up(scores: dict, conv_up: str, margins: Margins, *, front: str | None = None,
+              size_misfit=None) -> tuple:
+    """(up axis, its margin over the best other, whether it is the convention's) from up_scores.
+
+    `size_misfit` {axis: misfit} is taken off the scores; with `front` given, only the axes at right
+    angles to it can be up. The convention's axis is kept unless another beats it by margins.up
+    (margins.flip for the axis opposite).
+    """
+    scores = dict(scores)
+    for axis, misfit in (size_misfit or {}).items():
+        scores[axis] -= SIZE_WEIGHT * min(float(misfit), 1.0)
+    if front is not None:
+        scores = {a: s for a, s in scores.items() if np.dot(AXES[a], AXES[front]) == 0}
+    found = max(scores, key=lambda a: (scores[a], a == conv_up))
+    flipped = tuple(-np.array(AXES[conv_up])) == AXES[found]
+    if conv_up in scores and scores[conv_up] >= scores[found] - (margins.flip if flipped else margins.up):
+        found = conv_up
+    margin = scores[found] - max(s for a, s in scores.items() if a != found)
+    return found, float(margin), found == conv_up
+
+
+def decide_front(scores: dict, conv_front: str, margins: Margins) -> tuple:
+    """(front, whether it is the convention's) from front_scores: the convention's unless beaten by margins.front."""
+    front = max(scores, key=lambda f: (scores[f], f == conv_front))
+    if conv_front in scores and scores[conv_front] >= scores[front] - margins.front:
+        front = conv_front
+    return front, front == conv_front
+
+
 def find(vertices, triangles, category: str | None, *, up: str | None = None, front: str | None = None,
          convention=(UP, FRONT), size_misfit=None, scorer: Scorer | None = None, seed: int = 0) -> Orientation:
     """The file's up and front axes. `up`/`front` given are taken as told; the other is found.
@@ -295,31 +341,25 @@ def find(vertices, triangles, category: str | None, *, up: str | None = None, fr
     if up is not None and front is not None:
         rotation(up, front)
         return Orientation(up, front, "given", 0.0, f"up {up}, front {front} as given")
-    scorer = scorer or bundled()
     points, normal_sq = surface_samples(vertices, triangles, seed=seed)
-    conv_up, conv_front = convention
+    return find_in_samples(points, normal_sq, category, up=up, front=front, convention=convention,
+                           size_misfit=size_misfit, scorer=scorer)
+
+
+def find_in_samples(points, normal_sq, category: str | None, *, up: str | None = None, front: str | None = None,
+                    convention=(UP, FRONT), size_misfit=None, scorer: Scorer | None = None) -> Orientation:
+    """find, from the file's surface_samples (the axes given already parsed, not both)."""
+    scorer = scorer or bundled()
     if up is None:
         scores = up_scores(points, normal_sq, category, scorer)
-        for axis, misfit in (size_misfit or {}).items():
-            scores[axis] -= SIZE_WEIGHT * min(float(misfit), 1.0)
-        if front is not None:
-            scores = {a: s for a, s in scores.items() if np.dot(AXES[a], AXES[front]) == 0}
-        found = max(scores, key=lambda a: (scores[a], a == conv_up))
-        flipped = tuple(-np.array(AXES[conv_up])) == AXES[found]
-        if conv_up in scores and scores[conv_up] >= scores[found] - (FLIP_MARGIN if flipped else CONVENTION_MARGIN):
-            found = conv_up
-        margin = scores[found] - max(s for a, s in scores.items() if a != found)
-        up_source = "convention" if found == conv_up else "shape"
-        up = found
+        up, margin, kept = decide_up(scores, convention[0], scorer.margins, front=front, size_misfit=size_misfit)
+        up_source = "convention" if kept else "shape"
     else:
         margin, up_source = 0.0, "given"
-    conv_front = conventional_front(convention, up)
     if front is None:
-        scores = front_scores(points, normal_sq, up, category, scorer)
-        front = max(scores, key=lambda f: (scores[f], f == conv_front))
-        if conv_front in scores and scores[conv_front] >= scores[front] - CONVENTION_MARGIN:
-            front = conv_front
-        front_source = "convention" if front == conv_front else "shape"
+        front, kept = decide_front(front_scores(points, normal_sq, up, category, scorer),
+                                   conventional_front(convention, up), scorer.margins)
+        front_source = "convention" if kept else "shape"
     else:
         front_source = "given"
     sources = {up_source, front_source}

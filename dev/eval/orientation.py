@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dev.build.orientation import symmetric_turns
+from dev.build.orientation import model_samples, residuals
 from dev.files import write_json
 from dev.paths import MODELS, OUTSIDE_MODELS, REPORTS
 from dev.train.segmentation import library_models
@@ -39,35 +39,51 @@ from furniture_colorizer.core import orientation
 SOURCES = (("sh3d_test", MODELS, "test"), ("sh3d_train", MODELS, "train"),
            ("kenney_furniture_kit", OUTSIDE_MODELS / "kenney_furniture_kit", None),
            ("quaternius", OUTSIDE_MODELS / "quaternius", None))
+# (up, flip, front) margins of the trade-off curve, beside the scorer's own; (1, 3, 1) were the hand-set ones
+CURVE = ((0.0, 1.0, 0.0), (0.5, 2.0, 0.5), (1.0, 3.0, 1.0), (2.0, 4.0, 2.0), (3.0, 6.0, 3.0))
 
 
-def unit_box(vertices) -> np.ndarray:
-    v = np.asarray(vertices, dtype=np.float64)
-    lo, hi = v.min(axis=0), v.max(axis=0)
-    return (v - (lo + hi) / 2) / float((hi - lo).max())
+def turned_samples(points, normal_sq, up: str, front: str) -> tuple:
+    """The surface samples of an upright model as a file whose up is `up` and front `front` holds it
+    (the samples of that file: the turn only permutes and negates coordinates)."""
+    r = orientation.rotation(up, front)
+    return points @ r, normal_sq @ np.abs(r)
 
 
-def turned(vertices, up: str, front: str) -> np.ndarray:
-    """An upright model as a file whose up is `up` and front `front` holds it."""
-    return vertices @ orientation.rotation(up, front)
+def evaluate_model(vertices, triangles, category: str, k: int, n_turns: int, margins: list) -> tuple:
+    """[(up found, front found, exact) per turn] and whether the upright file is left as it is, per margins."""
+    points, normal_sq, right = model_samples(vertices, triangles)
+    scorer = orientation.bundled()
+    all_turns, table = orientation.turns(), residuals()
+    files = [(orientation.UP, orientation.FRONT)]
+    files += [(up, orientation.fronts_of(up)[(k + j) % 4]) for j, up in enumerate(list(orientation.AXES)[:n_turns])]
+    rows, kept = [[] for _ in margins], []
+    for n, (up, front) in enumerate(files):
+        file_samples = turned_samples(points, normal_sq, up, front)
+        up_scores = orientation.up_scores(*file_samples, category, scorer)
+        front_scores = {}
+        for m, margin in enumerate(margins):
+            found_up = orientation.decide_up(up_scores, orientation.UP, margin)[0]
+            if found_up not in front_scores:
+                front_scores[found_up] = orientation.front_scores(*file_samples, found_up, category, scorer)
+            found = (found_up, orientation.decide_front(front_scores[found_up], orientation.conventional_front(
+                (orientation.UP, orientation.FRONT), found_up), margin)[0])
+            if n == 0:
+                kept.append(found == (orientation.UP, orientation.FRONT))
+                continue
+            # the turn from the true frame to the one found; a symmetry of the model is as good as none
+            match = bool(right[table[all_turns.index((up, front)), all_turns.index(found)]])
+            exact = found == (up, front)
+            rows[m].append((exact or found[0] == up or match, exact or match, exact))
+    return rows, kept
 
 
-def evaluate_model(vertices, triangles, category: str, k: int, n_turns: int) -> tuple:
-    """((up found, front found, exact) per turn, whether the upright model itself is left as it is)."""
-    same = symmetric_turns(vertices, triangles) | {(orientation.UP, orientation.FRONT)}
-    upright = unit_box(vertices)
-    kept = orientation.find(upright, triangles, category).is_identity
-    out = []
-    for j, up in enumerate(list(orientation.AXES)[:n_turns]):
-        front = orientation.fronts_of(up)[(k + j) % 4]
-        found = orientation.find(turned(upright, up, front), triangles, category)
-        # the turn from the true frame to the one found; a symmetry of the model is as good as none
-        residual = found.matrix @ orientation.rotation(up, front).T
-        match = [t for t in same if np.allclose(orientation.rotation(*t), residual)]
-        exact = found.up == up and found.front == front
-        up_ok = exact or found.up == up or any(t for t in match)
-        out.append((bool(up_ok), bool(exact or match), bool(exact)))
-    return out, kept
+def summary(rows, kept, split) -> dict:
+    r = np.array(rows)
+    return {"models": len(kept), "turned": len(rows), "up_accuracy": round(float(r[:, 0].mean()), 4),
+            "front_accuracy": round(float((r[:, 0] & r[:, 1]).mean()), 4),
+            "strict": round(float(r[:, 2].mean()), 4), "upright_kept": round(float(np.mean(kept)), 4),
+            "fitted_on": split == "train"}
 
 
 def main(argv=None) -> int:
@@ -76,29 +92,34 @@ def main(argv=None) -> int:
     p.add_argument("--report", type=Path, default=REPORTS / "segmentation.json")
     args = p.parse_args(argv)
     t0 = time.perf_counter()
-    per_source = {}
+    scorer = orientation.bundled()
+    margins = [scorer.margins] + [orientation.Margins(*m) for m in CURVE if orientation.Margins(*m) != scorer.margins]
+    per_source, curve = {}, {f"{m.up}/{m.flip}/{m.front}": {} for m in margins}
     for name, folder, split in SOURCES:
-        rows, kept = [], []
+        rows, kept = [[] for _ in margins], [[] for _ in margins]
         for k, (record, arrays) in enumerate(library_models(folder, name, log=lambda s: print(s, file=sys.stderr))):
             if split is not None and record["split"] != split:
                 continue
-            found, left = evaluate_model(arrays["vertices"], arrays["triangles"], record["category"], k, args.turns)
-            rows.extend(found)
-            kept.append(left)
-        r = np.array(rows)
-        per_source[name] = {"models": len(rows) // args.turns, "turned": len(rows),
-                            "up_accuracy": round(float(r[:, 0].mean()), 4),
-                            "front_accuracy": round(float((r[:, 0] & r[:, 1]).mean()), 4),
-                            "strict": round(float(r[:, 2].mean()), 4),
-                            "upright_kept": round(float(np.mean(kept)), 4),
-                            "fitted_on": split == "train"}
+            found, left = evaluate_model(arrays["vertices"], arrays["triangles"], record["category"], k,
+                                         args.turns, margins)
+            for m in range(len(margins)):
+                rows[m].extend(found[m])
+                kept[m].append(left[m])
+        per_source[name] = summary(rows[0], kept[0], split)
+        for m, margin in enumerate(margins):
+            s = summary(rows[m], kept[m], split)
+            curve[f"{margin.up}/{margin.flip}/{margin.front}"][name] = {key: s[key] for key in ("up_accuracy", "front_accuracy", "upright_kept")}
         print(f"{name:22s} {per_source[name]}")
     test = per_source["sh3d_test"]
     result = {"up_accuracy": test["up_accuracy"], "front_accuracy": test["front_accuracy"],
               "over": "the library's test split, unit-scaled and turned (Kenney, Quaternius and the fitted "
                       "train split in per_source)",
               "targets": {"up_accuracy": 0.98, "front_accuracy": 0.90},
-              "per_source": per_source, "models": sum(s["models"] for s in per_source.values()),
+              "margins": {"up": scorer.margins.up, "flip": scorer.margins.flip, "front": scorer.margins.front,
+                          "chosen_on": "5-fold cross-validation on the train split (dev.build.orientation)"},
+              "per_source": per_source,
+              "trade_off": {"by": "margins up/flip/front (logit); the first is the scorer's", "curve": curve},
+              "models": sum(s["models"] for s in per_source.values()),
               "turns_per_model": args.turns, "command": "python -m dev.eval.orientation",
               "seconds": round(time.perf_counter() - t0, 1)}
     report = json.loads(args.report.read_text(encoding="utf-8")) if args.report.is_file() else {}
