@@ -233,3 +233,87 @@ def test_an_objects_up_and_front_fields_turn_what_the_segmentation_and_photo_fit
     obj.fcol.front = "NEG_X"  # along the up axis: refused, with one clear message
     with pytest.raises(orientation.OrientationError, match="cannot lie along the up axis"):
         bridge_segment.triangles_of(obj)
+
+
+def test_the_convention_is_kept_unless_beaten_by_its_margin():
+    margins = orientation.Margins(up=1.0, flip=2.0, front=0.5)
+    scores = {"+x": 0.0, "-x": 0.0, "+y": 0.0, "-y": 0.0, "+z": 3.0, "-z": 0.0}
+    assert orientation.decide_up(scores, "+z", margins)[:3:2] == ("+z", True)
+    # another side axis: kept on a lead of 1 or less, turned on more
+    assert orientation.decide_up({**scores, "+x": 4.0}, "+z", margins)[0] == "+z"
+    assert orientation.decide_up({**scores, "+x": 4.01}, "+z", margins)[:3:2] == ("+x", False)
+    # upside down takes the flip margin
+    assert orientation.decide_up({**scores, "-z": 4.9}, "+z", margins)[0] == "+z"
+    assert orientation.decide_up({**scores, "-z": 5.01}, "+z", margins)[0] == "-z"
+    # the size's misfit is taken off, and a front given rules out the axes along it
+    assert orientation.decide_up({**scores, "+x": 5.0}, "+z", margins, size_misfit={"+x": 1.0})[0] == "+z"
+    assert orientation.decide_up({**scores, "+x": 5.0}, "+z", margins, front="-x")[0] == "+z"
+    fronts = {"-y": 1.0, "+y": 1.4, "+x": 0.0, "-x": 0.0}
+    assert orientation.decide_front(fronts, "-y", margins) == ("-y", True)
+    assert orientation.decide_front({**fronts, "+y": 1.6}, "-y", margins) == ("+y", False)
+
+
+def test_the_shipped_scorer_holds_the_margins_its_cross_validation_chose():
+    """dev.build.orientation writes the margins beside the curve they were chosen from (never by hand)."""
+    data = json.loads((ROOT / "database" / "orientation" / "scorer.json").read_text(encoding="utf-8"))
+    curve = data["cross_validated"]["curve"]
+    best = max(curve, key=lambda r: (r["front_accuracy"] + r["upright_kept"], r["up_accuracy"]))
+    assert data["margins"] == {k: best[k] for k in ("up", "flip", "front")} == {
+        k: data["cross_validated"]["chosen"][k] for k in ("up", "flip", "front")}
+    m = orientation.bundled().margins
+    assert (m.up, m.flip, m.front) == (data["margins"]["up"], data["margins"]["flip"], data["margins"]["front"])
+    assert len(curve) >= 25 and data["split"] == "train"
+
+
+def test_a_scorer_without_margins_is_refused(tmp_path):
+    data = json.loads((ROOT / "database" / "orientation" / "scorer.json").read_text(encoding="utf-8"))
+    del data["margins"]
+    (tmp_path / "scorer.json").write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(orientation.OrientationError, match="no usable orientation scorer"):
+        orientation.Scorer.load(tmp_path)
+
+
+@pytest.mark.parametrize("name,category", (("sofa2", "sofa"), ("cupboard", "cabinet")))
+def test_a_turned_files_samples_are_the_upright_samples_turned(name, category):
+    """What dev.eval.orientation relies on to sample each model once: the samples of a turned file are the
+    turned samples, so find on the file and find_in_samples on the turned samples agree for every turn."""
+    vertices, triangles = upright_unit_box(name)
+    points, normal_sq = orientation.surface_samples(vertices, triangles)
+    for up, front in orientation.turns():
+        r = orientation.rotation(up, front)
+        on_file = orientation.find(as_file(vertices, up, front), triangles, category)
+        on_samples = orientation.find_in_samples(points @ r, normal_sq @ np.abs(r), category)
+        assert (on_file.up, on_file.front, on_file.source) == (on_samples.up, on_samples.front, on_samples.source)
+        assert np.isclose(on_file.margin, on_samples.margin), (up, front)
+
+
+@pytest.mark.parametrize("name", ("cupboard", "drawersCabinet"))
+def test_a_cabinet_on_its_side_or_back_is_stood_up_and_faced(name):
+    vertices, triangles = upright_unit_box(name)
+    for up, front in orientation.turns():
+        if up in ("+z", "-z"):
+            continue
+        found = orientation.find(as_file(vertices, up, front), triangles, "cabinet")
+        assert (found.up, found.front) == (up, front), (name, up, front, found.reason)
+
+
+@pytest.mark.xfail(strict=True, reason="the issue's sample bookcase reads the same either way up to the shape "
+                                       "features: found in 4 of its 24 turns (every other turn upside down)")
+def test_the_sample_bookcase_turned_every_way_gets_its_up_back():
+    vertices, triangles = upright_unit_box("bookcase")
+    missed = []
+    for up, front in orientation.turns():
+        found = orientation.find(as_file(vertices, up, front), triangles, "bookcase")
+        if (found.up, found.front) != (up, front):
+            missed.append((up, front, found.up, found.front))
+    assert not missed, missed
+
+
+def test_the_sample_bookcase_faces_its_open_side_once_its_up_is_known():
+    """The issue's bookcase, read from behind before fronts were found: with its up told, every turn gets
+    its front (the open side) back."""
+    vertices, triangles = upright_unit_box("bookcase")
+    for up, front in orientation.turns():
+        found = orientation.find(as_file(vertices, up, front), triangles, "bookcase", up=up)
+        assert (found.up, found.front, found.source) == (up, front, "shape" if front != orientation.conventional_front(
+            (orientation.UP, orientation.FRONT), up) else "convention"), (up, front, found.reason)
