@@ -8,16 +8,27 @@ Quaternius, all held upright and facing -Y, is scaled to a unit box (its
 longest side 1, so the category's usual size says nothing) and turned:
 `--turns` of the 24 turns per model, one per up axis with the fronts taken
 in turn (a different front for each model, so every (up, front) pair
-occurs). core.orientation.find, with what Blender's import implies as the
+occurs). core.orientation.find (find_in_samples), with what Blender's import implies as the
 convention (+z, -y), must give the turn back. A turn that maps the model
 onto itself (dev.build.orientation.symmetric_turns: a table from its other
 long side) counts as found, as the parts and colours it leads to are the
 same; `strict` counts only the exact turn. `upright_kept`: the share of the
 models, unit-scaled but not turned, that are left as they are.
 
+Each model is sampled once (dev.build.orientation.model_samples, cached
+under .cache/orientation/ by the mesh's bytes); a turned file's samples are
+those samples turned (a turn only permutes and negates coordinates, which
+tests/test_orientation.py checks against find on the turned file), so a run
+takes about a minute, and the same numbers from an empty cache.
+
+`trade_off`: the same turns read at other convention margins
+(core.orientation.Margins: up/flip/front), the scorer's own (chosen on the
+train split by dev.build.orientation) first: how often turned files are
+found against how often upright ones are left as they are.
+
 Writes the key `orientation` of the report by read-modify-write, every other
 key as it was: up_accuracy and front_accuracy over the held-out library
-models (the test split), per_source, models, command.
+models (the test split), the margins, per_source, trade_off, models, command.
 """
 
 from __future__ import annotations
