@@ -142,7 +142,8 @@ def test_corrupt_or_foreign_classifier_sets_are_refused(tmp_path, classifiers):
         seg.ClassifierSet.load(tmp_path)
     index["features"] = seg.feature_digest()
     (tmp_path / seg.INDEX).write_text(json.dumps(index))
-    (tmp_path / "chair.npz").write_bytes(b"\x00" * 64)
+    chair = index["classifiers"][index["categories"]["chair"]["classifier"]]["file"]
+    (tmp_path / chair).write_bytes(b"\x00" * 64)
     with pytest.raises(seg.SegmentationError, match="corrupt"):
         seg.ClassifierSet.load(tmp_path)
 

@@ -158,7 +158,7 @@ def out_of_fold(category_roles, pieces: list[Piece], rounds: int, faces: int) ->
 def train_all(pieces: list[Piece], rounds: int, faces: int, tune: bool, log=print):
     """(FaceClassifierSet, meta) from the training split only."""
     train = [p for p in pieces if p.split == "train"]
-    groups, assignment = seg_training.plan(train)
+    groups, assignment = seg_training.plan(train, pooled={})  # seg_training.POOLED was chosen for the component vote
     by_group = {name: (roles.category(cats[0]).roles, [p for p in train if p.category in cats])
                 for name, cats in groups.items()}
     lam, curve, best, reference, scaled_curve = fl.DEFAULT_SMOOTHNESS, {}, None, 0.0, {}

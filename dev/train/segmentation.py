@@ -199,16 +199,25 @@ def train(name: str, category_roles: tuple, models: list, context: bool, rounds:
     return seg.Classifier(name, category_roles, local, glob, lam, context, evidence=evidence_clf)
 
 
-# Categories whose classifier also learns from a kin category with the same roles. None: armchairs
-# pooled with chairs (KIN_POOLING) scored below their own 13 training models once the armchairs'
-# labels followed one convention (database/overrides/roles.json, "_armchairs"): the weak armchairs
-# were inconsistent labels, not too few models.
-KIN_POOLING = {"armchair": ("chair",)}  # the alternative measured against POOLED
-POOLED: dict = {}
+# Categories that share their family's classifier (the categories with the same roles, trained together)
+# although they have MIN_MODELS of their own, chosen by cross-validation on the training models only
+# (`--pooling`, pooling_gains): out of fold, with the shipped lambda and the context features, each category's
+# own models scored by a classifier trained on its own models against one trained on its whole family's, and
+# pooled where that gains POOLING_MIN_GAIN:
+#   chair 0.756 -> 0.769, armchair 0.818 -> 0.888, coffee_table 0.752 -> 0.763, wardrobe 0.935 -> 0.982,
+#   bookcase 0.752 -> 0.817; kept on their own: dining_table 0.821 (0.765 pooled), desk 0.795 (0.790),
+#   cabinet 0.862 (0.863).
+# Why it can generalise: the votes lean on the context features (where a part sits in the object's box), and
+# a few models (3 wardrobes, 6 coffee tables, 8 bookcases) fix those thresholds to how these few are built.
+POOLING_MIN_GAIN = 0.01
+POOLED = ("chair", "armchair", "coffee_table", "wardrobe", "bookcase")
 
 
-def plan(models: list[LabelledModel], pooled: dict | None = None) -> tuple[dict, dict]:
-    """(classifier name -> categories it is trained on, category -> (classifier name, note))."""
+def plan(models: list[LabelledModel], pooled=None) -> tuple[dict, dict]:
+    """(classifier name -> categories it is trained on, category -> (classifier name, note)).
+
+    `pooled`: the categories that share their family's classifier however many models they have (POOLED).
+    """
     pooled = POOLED if pooled is None else pooled
     count = defaultdict(int)
     for m in models:
@@ -220,10 +229,11 @@ def plan(models: list[LabelledModel], pooled: dict | None = None) -> tuple[dict,
     for c in roles.FURNITURE:
         family = families[roles.category(c).roles]
         family_count = sum(count[f] for f in family)
-        if c in pooled and count[c]:
-            groups[c] = [c, *pooled[c]]
-            n = sum(count[k] for k in groups[c])
-            assignment[c] = (c, f"trained on its {count[c]} models and those of {', '.join(pooled[c])} ({n} models)")
+        if c in pooled and count[c] and len([f for f in family if count[f]]) > 1:
+            name = f"family-{family[0]}"
+            groups[name] = family
+            assignment[c] = (name, f"its {count[c]} models share the classifier of {', '.join(family)} "
+                             f"({family_count} models), chosen by cross-validation")
         elif count[c] >= MIN_MODELS or (count[c] and (len(family) == 1 or family_count < MIN_MODELS)):
             groups[c] = [c]
             assignment[c] = (c, f"trained on its {count[c]} models")
@@ -250,6 +260,46 @@ def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, contex
             m = models[i]
             out[m.id] = (*clf.parts(m.features), clf.evidence_vote(m.features, m.evidence_rows))
     return out
+
+
+def pooling_gains(models: list[LabelledModel], rounds: int, lam: float, log=print) -> dict:
+    """Category -> (its own, pooled) mean out-of-fold role accuracy of its training models, for each category
+    with MIN_MODELS of them whose family has other trained categories (the evidence for POOLED)."""
+    train_models = [m for m in models if m.split == "train"]
+    count = defaultdict(int)
+    for m in train_models:
+        count[m.category] += 1
+    out = {}
+    for c in roles.FURNITURE:
+        category_roles = roles.category(c).roles
+        family = [k for k in roles.FURNITURE if roles.category(k).roles == category_roles and count[k]]
+        if count[c] < MIN_MODELS or len(family) < 2:
+            continue
+        own = [m for m in train_models if m.category == c]
+        scores = []
+        for members in (own, [m for m in train_models if m.category in family]):
+            parts = out_of_fold_parts(members, category_roles, True, rounds)
+            scores.append(float(np.mean([shipped_accuracy(parts[m.id], m, lam) for m in own if m.id in parts])))
+        out[c] = (*scores, tuple(k for k in family if k != c))
+        log(f"  {c}: own {scores[0]:.4f}, with {', '.join(out[c][2])} {scores[1]:.4f}")
+    return out
+
+
+def shipped_lambda(folder: Path) -> float:
+    """The lambda the classifiers in `folder` were trained with (tuned by cross-validation), else the default."""
+    index = folder / seg.INDEX
+    return float(json.loads(index.read_text(encoding="utf-8")).get("lambda", seg.DEFAULT_LAMBDA)) \
+        if index.is_file() else seg.DEFAULT_LAMBDA
+
+
+def shipped_accuracy(parts: tuple, m: LabelledModel, lam: float) -> float:
+    """Area role accuracy of out-of-fold (local, global, _) parts as shipped: the vote, glass forced by material."""
+    local, glob, _ = parts
+    scores = local + lam * glob
+    if m.evidence is not None:
+        category_roles = roles.category(m.category).roles
+        scores = seg.force_glass(scores, seg.glass_components(m.evidence, category_roles), category_roles)
+    return area_accuracy(scores, m.component_role, m.features.component_area)
 
 
 def area_accuracy(scores: np.ndarray, truth: np.ndarray, area: np.ndarray) -> float:
@@ -397,9 +447,18 @@ def main(argv=None) -> int:
     parser.add_argument("--with", dest="extra", action="append", default=None,
                         help=f"an outside source to train on too ({', '.join(EXTRA_TRAINING)}); by default none: "
                         "the widened training did not help the held-out source")
+    parser.add_argument("--pooling", action="store_true",
+                        help="only measure, out of fold, each category's own classifier against its family's (POOLED)")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     models = load_models(args.models)
+    if args.pooling:
+        with single_threaded():
+            gains = pooling_gains(models, args.rounds, lam=shipped_lambda(args.out))
+        chosen = sorted(c for c, (own, pooled, _) in gains.items() if pooled - own >= POOLING_MIN_GAIN)
+        print(f"pooled by cross-validation (gain >= {POOLING_MIN_GAIN}): {', '.join(chosen)}; "
+              f"POOLED has {', '.join(sorted(POOLED))}")
+        return 0
     for source in (args.extra or ["none"]):
         if source != "none":
             models += as_training(load_outside(source))
