@@ -20,10 +20,9 @@ def test_a_pooled_category_shares_the_classifier_of_its_whole_family(train_model
     assert assignment["wardrobe"][0] == assignment["bookcase"][0] == assignment["nightstand"][0]
     assert set(groups[assignment["wardrobe"][0]]) == set(cases)
     assert assignment["coffee_table"][0] == assignment["side_table"][0]
-    assert assignment["chair"][0] == assignment["armchair"][0] != "chair"
-    # Those whose own models scored better out of fold keep their own classifier.
-    assert assignment["dining_table"][0] == "dining_table" and groups["dining_table"] == ["dining_table"]
-    assert assignment["cabinet"][0] == "cabinet"
+    # Those whose own models scored about as well or better out of fold keep their own classifier.
+    for c in ("dining_table", "desk", "cabinet", "chair", "armchair"):
+        assert assignment[c][0] == c and groups[c] == [c]
     assert "cross-validation" in assignment["wardrobe"][1]
 
 
@@ -36,8 +35,11 @@ def test_without_pooling_each_category_with_enough_models_has_its_own(train_mode
 def test_the_measurement_compares_own_and_family_out_of_fold(train_models):
     cases = [m for m in train_models if m.category in ("wardrobe", "nightstand", "tv_stand", "cabinet")]
     gains = training.pooling_gains(cases, rounds=8, lam=1.0, log=lambda *_: None)
+    once = training.pooling_gains(cases, rounds=8, lam=1.0, log=lambda *_: None, fold_seeds=(0,))
     # nightstand and tv_stand have fewer than MIN_MODELS: they always share, nothing to measure.
     assert set(gains) == {"cabinet", "wardrobe"}
     own, pooled, kin = gains["wardrobe"]
     assert set(kin) == {"cabinet", "nightstand", "tv_stand"}
     assert 0.0 <= own <= 1.0 and 0.0 <= pooled <= 1.0
+    # Three assignments of the models to the folds are averaged, not the first one alone.
+    assert gains["cabinet"][:2] != once["cabinet"][:2]

@@ -202,15 +202,17 @@ def train(name: str, category_roles: tuple, models: list, context: bool, rounds:
 # Categories that share their family's classifier (the categories with the same roles, trained together)
 # although they have MIN_MODELS of their own, chosen by cross-validation on the training models only
 # (`--pooling`, pooling_gains): out of fold, with the shipped lambda and the context features, each category's
-# own models scored by a classifier trained on its own models against one trained on its whole family's, and
-# pooled where that gains POOLING_MIN_GAIN:
-#   chair 0.756 -> 0.769, armchair 0.818 -> 0.888, coffee_table 0.752 -> 0.763, wardrobe 0.935 -> 0.982,
-#   bookcase 0.752 -> 0.817; kept on their own: dining_table 0.821 (0.765 pooled), desk 0.795 (0.790),
-#   cabinet 0.862 (0.863).
+# own models scored by a classifier trained on its own models against one trained on its whole family's, over
+# three assignments of the models to the folds, and pooled where that gains POOLING_MIN_GAIN:
+#   coffee_table 0.776 -> 0.813, wardrobe 0.935 -> 0.982, bookcase 0.752 -> 0.848; kept on their own:
+#   chair 0.788 (0.780 pooled), armchair 0.839 (0.838), dining_table 0.822 (0.823), desk 0.779 (0.766),
+#   cabinet 0.863 (0.868).
+# One assignment alone is too noisy to choose by: the armchairs' gain was -0.08, +0.01 and +0.07 over three.
 # Why it can generalise: the votes lean on the context features (where a part sits in the object's box), and
 # a few models (3 wardrobes, 6 coffee tables, 8 bookcases) fix those thresholds to how these few are built.
 POOLING_MIN_GAIN = 0.01
-POOLED = ("chair", "armchair", "coffee_table", "wardrobe", "bookcase")
+POOLING_FOLD_SEEDS = (0, 1, 2)
+POOLED = ("coffee_table", "wardrobe", "bookcase")
 
 
 def plan(models: list[LabelledModel], pooled=None) -> tuple[dict, dict]:
@@ -245,10 +247,16 @@ def plan(models: list[LabelledModel], pooled=None) -> tuple[dict, dict]:
     return groups, assignment
 
 
-def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, context: bool, rounds: int):
+def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, context: bool, rounds: int,
+                      fold_seed: int = 0):
     """Per model, (local vote, global probability, evidence vote) from classifiers that never saw it
-    (the evidence vote only with the context features, as the shipped classifiers have it)."""
+    (the evidence vote only with the context features, as the shipped classifiers have it).
+
+    `fold_seed` 0: folds by id order; another: the models shuffled by it first (another assignment to folds).
+    """
     order = sorted(range(len(models)), key=lambda i: models[i].id)
+    if fold_seed:
+        order = [order[i] for i in np.random.default_rng(fold_seed).permutation(len(order))]
     folds = [order[k::FOLDS] for k in range(FOLDS)] if len(models) >= FOLDS else [[i] for i in order]
     out = {}
     for held in folds:
@@ -262,9 +270,11 @@ def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, contex
     return out
 
 
-def pooling_gains(models: list[LabelledModel], rounds: int, lam: float, log=print) -> dict:
-    """Category -> (its own, pooled) mean out-of-fold role accuracy of its training models, for each category
-    with MIN_MODELS of them whose family has other trained categories (the evidence for POOLED)."""
+def pooling_gains(models: list[LabelledModel], rounds: int, lam: float, log=print,
+                  fold_seeds: tuple = POOLING_FOLD_SEEDS) -> dict:
+    """Category -> (its own, pooled) mean out-of-fold role accuracy of its training models, over the fold
+    assignments of `fold_seeds`, for each category with MIN_MODELS of them whose family has other trained
+    categories (the evidence for POOLED)."""
     train_models = [m for m in models if m.split == "train"]
     count = defaultdict(int)
     for m in train_models:
@@ -278,8 +288,11 @@ def pooling_gains(models: list[LabelledModel], rounds: int, lam: float, log=prin
         own = [m for m in train_models if m.category == c]
         scores = []
         for members in (own, [m for m in train_models if m.category in family]):
-            parts = out_of_fold_parts(members, category_roles, True, rounds)
-            scores.append(float(np.mean([shipped_accuracy(parts[m.id], m, lam) for m in own if m.id in parts])))
+            found = []
+            for seed in fold_seeds:
+                parts = out_of_fold_parts(members, category_roles, True, rounds, seed)
+                found += [shipped_accuracy(parts[m.id], m, lam) for m in own if m.id in parts]
+            scores.append(float(np.mean(found)))
         out[c] = (*scores, tuple(k for k in family if k != c))
         log(f"  {c}: own {scores[0]:.4f}, with {', '.join(out[c][2])} {scores[1]:.4f}")
     return out
