@@ -351,16 +351,16 @@ def run(args, log=print) -> dict:
         with_extra = source_block(evaluate(group, widened_sets, parts_of), name == HELD_OUT)
         widening[name] = {
             "sh3d_only": _brief(sources[name]), "sh3d+" + "+".join(training.EXTRA_TRAINING): _brief(with_extra)}
-    # Armchairs: their own training models only, against pooled with the chairs (training.POOLED).
-    own = training.train_all(models, True, args.rounds, False, lambda *_: None, lam=meta["context"]["lambda"],
-                             structure=meta["context"]["structure"], pooled={}, only=("armchair",),
-                             evidence_weight=meta["context"]["evidence_weight"])
+    # Armchairs: their own training models only (as shipped: not in training.POOLED), against pooled with the chairs.
+    pooled = training.train_all(models, True, args.rounds, False, lambda *_: None, lam=meta["context"]["lambda"],
+                                structure=meta["context"]["structure"], pooled=("armchair",), only=("family-chair",),
+                                evidence_weight=meta["context"]["evidence_weight"])
     armchair = {}
     for name, group in (("sh3d", test), (HELD_OUT, outside[HELD_OUT])):
         chairs = [m for m in group if m.category == "armchair"]
         parts_of = (lambda m: render_parts.get(m.id, ())) if name == "sh3d" else material_parts
         armchair[name] = {"models": len(chairs)}
-        for label, chosen in (("own_models_only", {"plain": sets["plain"], "context": own[:2]}), ("pooled_with_chairs", sets)):
+        for label, chosen in (("own_models_only", sets), ("pooled_with_chairs", {"plain": sets["plain"], "context": pooled[:2]})):
             r = evaluate(chairs, chosen, parts_of)
             block = {}
             for truth, key in (("image", "accuracy"), ("roles", "role_accuracy")):

@@ -1,13 +1,15 @@
 """Train the segmentation classifiers on the labelled model library's training split.
 
     .venv/bin/python -m dev.train.segmentation [--models .cache/fcol-database/models]
-        [--out database/segmentation] [--rounds 150] [--context on|off] [--no-tune]
+        [--out database/segmentation] [--rounds 150] [--context on|off] [--no-tune] [--pooling]
 
 Per category, a local (per-face) and a global (per-component) JointBoost
 classifier over the category's part roles. A category with fewer than
 MIN_MODELS training models shares the classifier of its family (the
 categories with the same role vocabulary, trained together); with no family
-to lean on it is trained on what it has. lambda of the vote is tuned on the
+to lean on it is trained on what it has; the categories of POOLED share their
+family's too, where cross-validation found that better than their own models
+(`--pooling` measures it). lambda of the vote is tuned on the
 training models by cross-validation over models, as the paper tuned it.
 Test models are never seen here.
 """
