@@ -1,13 +1,15 @@
 """Train the segmentation classifiers on the labelled model library's training split.
 
     .venv/bin/python -m dev.train.segmentation [--models .cache/fcol-database/models]
-        [--out database/segmentation] [--rounds 150] [--context on|off] [--no-tune]
+        [--out database/segmentation] [--rounds 150] [--context on|off] [--no-tune] [--pooling]
 
 Per category, a local (per-face) and a global (per-component) JointBoost
 classifier over the category's part roles. A category with fewer than
 MIN_MODELS training models shares the classifier of its family (the
 categories with the same role vocabulary, trained together); with no family
-to lean on it is trained on what it has. lambda of the vote is tuned on the
+to lean on it is trained on what it has; the categories of POOLED share their
+family's too, where cross-validation found that better than their own models
+(`--pooling` measures it). lambda of the vote is tuned on the
 training models by cross-validation over models, as the paper tuned it.
 Test models are never seen here.
 """
@@ -199,16 +201,27 @@ def train(name: str, category_roles: tuple, models: list, context: bool, rounds:
     return seg.Classifier(name, category_roles, local, glob, lam, context, evidence=evidence_clf)
 
 
-# Categories whose classifier also learns from a kin category with the same roles. None: armchairs
-# pooled with chairs (KIN_POOLING) scored below their own 13 training models once the armchairs'
-# labels followed one convention (database/overrides/roles.json, "_armchairs"): the weak armchairs
-# were inconsistent labels, not too few models.
-KIN_POOLING = {"armchair": ("chair",)}  # the alternative measured against POOLED
-POOLED: dict = {}
+# Categories that share their family's classifier (the categories with the same roles, trained together)
+# although they have MIN_MODELS of their own, chosen by cross-validation on the training models only
+# (`--pooling`, pooling_gains): out of fold, with the shipped lambda and the context features, each category's
+# own models scored by a classifier trained on its own models against one trained on its whole family's, over
+# three assignments of the models to the folds, and pooled where that gains POOLING_MIN_GAIN:
+#   coffee_table 0.776 -> 0.813, wardrobe 0.935 -> 0.982, bookcase 0.752 -> 0.848; kept on their own:
+#   chair 0.788 (0.780 pooled), armchair 0.839 (0.838), dining_table 0.822 (0.823), desk 0.779 (0.766),
+#   cabinet 0.863 (0.868).
+# One assignment alone is too noisy to choose by: the armchairs' gain was -0.08, +0.01 and +0.07 over three.
+# Why it can generalise: the votes lean on the context features (where a part sits in the object's box), and
+# a few models (3 wardrobes, 6 coffee tables, 8 bookcases) fix those thresholds to how these few are built.
+POOLING_MIN_GAIN = 0.01
+POOLING_FOLD_SEEDS = (0, 1, 2)
+POOLED = ("coffee_table", "wardrobe", "bookcase")
 
 
-def plan(models: list[LabelledModel], pooled: dict | None = None) -> tuple[dict, dict]:
-    """(classifier name -> categories it is trained on, category -> (classifier name, note))."""
+def plan(models: list[LabelledModel], pooled=None) -> tuple[dict, dict]:
+    """(classifier name -> categories it is trained on, category -> (classifier name, note)).
+
+    `pooled`: the categories that share their family's classifier however many models they have (POOLED).
+    """
     pooled = POOLED if pooled is None else pooled
     count = defaultdict(int)
     for m in models:
@@ -220,10 +233,11 @@ def plan(models: list[LabelledModel], pooled: dict | None = None) -> tuple[dict,
     for c in roles.FURNITURE:
         family = families[roles.category(c).roles]
         family_count = sum(count[f] for f in family)
-        if c in pooled and count[c]:
-            groups[c] = [c, *pooled[c]]
-            n = sum(count[k] for k in groups[c])
-            assignment[c] = (c, f"trained on its {count[c]} models and those of {', '.join(pooled[c])} ({n} models)")
+        if c in pooled and count[c] and len([f for f in family if count[f]]) > 1:
+            name = f"family-{family[0]}"
+            groups[name] = family
+            assignment[c] = (name, f"its {count[c]} models share the classifier of {', '.join(family)} "
+                             f"({family_count} models), chosen by cross-validation")
         elif count[c] >= MIN_MODELS or (count[c] and (len(family) == 1 or family_count < MIN_MODELS)):
             groups[c] = [c]
             assignment[c] = (c, f"trained on its {count[c]} models")
@@ -235,10 +249,16 @@ def plan(models: list[LabelledModel], pooled: dict | None = None) -> tuple[dict,
     return groups, assignment
 
 
-def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, context: bool, rounds: int):
+def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, context: bool, rounds: int,
+                      fold_seed: int = 0):
     """Per model, (local vote, global probability, evidence vote) from classifiers that never saw it
-    (the evidence vote only with the context features, as the shipped classifiers have it)."""
+    (the evidence vote only with the context features, as the shipped classifiers have it).
+
+    `fold_seed` 0: folds by id order; another: the models shuffled by it first (another assignment to folds).
+    """
     order = sorted(range(len(models)), key=lambda i: models[i].id)
+    if fold_seed:
+        order = [order[i] for i in np.random.default_rng(fold_seed).permutation(len(order))]
     folds = [order[k::FOLDS] for k in range(FOLDS)] if len(models) >= FOLDS else [[i] for i in order]
     out = {}
     for held in folds:
@@ -250,6 +270,51 @@ def out_of_fold_parts(models: list[LabelledModel], category_roles: tuple, contex
             m = models[i]
             out[m.id] = (*clf.parts(m.features), clf.evidence_vote(m.features, m.evidence_rows))
     return out
+
+
+def pooling_gains(models: list[LabelledModel], rounds: int, lam: float, log=print,
+                  fold_seeds: tuple = POOLING_FOLD_SEEDS) -> dict:
+    """Category -> (its own, pooled) mean out-of-fold role accuracy of its training models, over the fold
+    assignments of `fold_seeds`, for each category with MIN_MODELS of them whose family has other trained
+    categories (the evidence for POOLED)."""
+    train_models = [m for m in models if m.split == "train"]
+    count = defaultdict(int)
+    for m in train_models:
+        count[m.category] += 1
+    out = {}
+    for c in roles.FURNITURE:
+        category_roles = roles.category(c).roles
+        family = [k for k in roles.FURNITURE if roles.category(k).roles == category_roles and count[k]]
+        if count[c] < MIN_MODELS or len(family) < 2:
+            continue
+        own = [m for m in train_models if m.category == c]
+        scores = []
+        for members in (own, [m for m in train_models if m.category in family]):
+            found = []
+            for seed in fold_seeds:
+                parts = out_of_fold_parts(members, category_roles, True, rounds, seed)
+                found += [shipped_accuracy(parts[m.id], m, lam) for m in own if m.id in parts]
+            scores.append(float(np.mean(found)))
+        out[c] = (*scores, tuple(k for k in family if k != c))
+        log(f"  {c}: own {scores[0]:.4f}, with {', '.join(out[c][2])} {scores[1]:.4f}")
+    return out
+
+
+def shipped_lambda(folder: Path) -> float:
+    """The lambda the classifiers in `folder` were trained with (tuned by cross-validation), else the default."""
+    index = folder / seg.INDEX
+    return float(json.loads(index.read_text(encoding="utf-8")).get("lambda", seg.DEFAULT_LAMBDA)) \
+        if index.is_file() else seg.DEFAULT_LAMBDA
+
+
+def shipped_accuracy(parts: tuple, m: LabelledModel, lam: float) -> float:
+    """Area role accuracy of out-of-fold (local, global, _) parts as shipped: the vote, glass forced by material."""
+    local, glob, _ = parts
+    scores = local + lam * glob
+    if m.evidence is not None:
+        category_roles = roles.category(m.category).roles
+        scores = seg.force_glass(scores, seg.glass_components(m.evidence, category_roles), category_roles)
+    return area_accuracy(scores, m.component_role, m.features.component_area)
 
 
 def area_accuracy(scores: np.ndarray, truth: np.ndarray, area: np.ndarray) -> float:
@@ -397,9 +462,18 @@ def main(argv=None) -> int:
     parser.add_argument("--with", dest="extra", action="append", default=None,
                         help=f"an outside source to train on too ({', '.join(EXTRA_TRAINING)}); by default none: "
                         "the widened training did not help the held-out source")
+    parser.add_argument("--pooling", action="store_true",
+                        help="only measure, out of fold, each category's own classifier against its family's (POOLED)")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     models = load_models(args.models)
+    if args.pooling:
+        with single_threaded():
+            gains = pooling_gains(models, args.rounds, lam=shipped_lambda(args.out))
+        chosen = sorted(c for c, (own, pooled, _) in gains.items() if pooled - own >= POOLING_MIN_GAIN)
+        print(f"pooled by cross-validation (gain >= {POOLING_MIN_GAIN}): {', '.join(chosen)}; "
+              f"POOLED has {', '.join(sorted(POOLED))}")
+        return 0
     for source in (args.extra or ["none"]):
         if source != "none":
             models += as_training(load_outside(source))
