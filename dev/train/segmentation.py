@@ -355,10 +355,16 @@ def tune_structure(models: list, oof: dict, lam: float) -> tuple[float, dict]:
         for weight in STRUCTURE_GRID:
             scores = seg.smooth_over_groups(local + lam * glob, m.component_group, m.features.component_area, weight)
             curve[weight].append(area_accuracy(scores, m.component_role, m.features.component_area))
+    return _smallest_best(STRUCTURE_GRID, curve)
+
+
+def _smallest_best(grid, curve: dict) -> tuple[float, dict]:
+    """(the weight of `grid` with the best mean out-of-fold accuracy, the smallest on a tie; the means); 0 and
+    no means where nothing was scored."""
     if not curve:
         return 0.0, {}
     means = {w: float(np.mean(v)) for w, v in curve.items()}
-    return max(STRUCTURE_GRID, key=lambda w: (round(means[w], 6), -w)), means
+    return max(grid, key=lambda w: (round(means[w], 6), -w)), means
 
 
 def tune_evidence(models: list, oof: dict, lam: float, structure: float) -> tuple[float, dict]:
@@ -375,10 +381,7 @@ def tune_evidence(models: list, oof: dict, lam: float, structure: float) -> tupl
                                             m.features.component_area, structure)
             scores = seg.force_glass(scores, glass, roles.category(m.category).roles)
             curve[weight].append(area_accuracy(scores, m.component_role, m.features.component_area))
-    if not curve:
-        return 0.0, {}
-    means = {w: float(np.mean(v)) for w, v in curve.items()}
-    return max(EVIDENCE_GRID, key=lambda w: (round(means[w], 6), -w)), means
+    return _smallest_best(EVIDENCE_GRID, curve)
 
 
 def evidence_weights(by_group: dict, oof: dict, lam: float, structure: float) -> tuple[dict, dict]:
