@@ -601,17 +601,23 @@ def original_slots(obj) -> tuple[list, np.ndarray] | None:
         if ORIGINAL_MATERIAL_ATTRIBUTE in mesh.attributes:
             mesh.attributes[ORIGINAL_MATERIAL_ATTRIBUTE].data.foreach_get("value", codes)
         by_code = {name_code(m): m for m in bpy.data.materials}
-        kept = {}
-        for face in np.flatnonzero(~ours):
-            had = by_code.get(int(codes[face])) if values[face] else None  # 0: its object had no record
-            material = had if had is not None else worn[min(int(now[face]), len(worn) - 1)]
+        foreign = np.flatnonzero(~ours)
+        recorded = np.where(values[foreign] != 0, codes[foreign], 0)  # 0: its object had no record
+        worn_slot = np.clip(now[foreign], 0, len(worn) - 1)
+        # one lookup per (material code, slot worn) pair, not per face: a joined mesh may bring many faces
+        pairs, which = np.unique(np.stack([recorded, worn_slot], axis=1), axis=0, return_inverse=True)
+        kept, slot_of_pair = {}, []
+        for code, slot in pairs:
+            had = by_code.get(int(code)) if code else None
+            material = had if had is not None else worn[int(slot)]
             if material not in kept:
                 same = next((i for i, s in enumerate(slots) if s[0] == material and s[2] == "DATA"), None)
                 if same is None:
                     slots.append((material, None, "DATA"))
                     same = len(slots) - 1
                 kept[material] = same
-            indices[face] = kept[material]
+            slot_of_pair.append(kept[material])
+        indices[foreign] = np.asarray(slot_of_pair, dtype=np.int32)[which.reshape(-1)]
     return slots, indices
 
 
