@@ -10,20 +10,30 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 # Relative to the mesh's bounding-box diagonal.
 WELD_TOLERANCE = 1e-5
 
 
 def weld_vertices(vertices: np.ndarray, tolerance: float = WELD_TOLERANCE) -> np.ndarray:
-    """For each vertex, the index of its welded representative (same position within tolerance)."""
+    """For each vertex, the index of its welded representative: vertices closer than the tolerance are one.
+
+    Pairs are found by distance, not by rounding onto a grid, so a mesh welds the same wherever it sits
+    and at whatever scale: a grid's cell borders would split near-duplicates by their absolute position.
+    """
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     if len(vertices) == 0:
         return np.zeros(0, dtype=np.int64)
-    diagonal = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0))) or 1.0
-    keys = np.round(vertices / (diagonal * tolerance)).astype(np.int64)
-    _, welded = np.unique(keys, axis=0, return_inverse=True)
-    return welded.reshape(-1)
+    corner = vertices.min(axis=0)
+    diagonal = float(np.linalg.norm(vertices.max(axis=0) - corner)) or 1.0
+    # Exact duplicates first: a seam can hold many copies of one position, and their pairs would be quadratic.
+    positions, exact = np.unique(vertices - corner, axis=0, return_inverse=True)
+    pairs = cKDTree(positions).query_pairs(diagonal * tolerance, output_type="ndarray")
+    n = len(positions)
+    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, welded = connected_components(graph, directed=False)
+    return welded[exact.reshape(-1)].astype(np.int64)
 
 
 def polygon_components(

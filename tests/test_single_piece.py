@@ -180,10 +180,12 @@ def test_damaged_single_pieces_are_segmented(sofa, classifiers, faces, kind):
 def test_huge_coordinates_are_segmented_and_a_piece_there_is_split_alike(sofa, classifiers, faces):
     _, welded, triangles = sofa
     vertices, tris, _ = damaged("huge coordinates", welded, triangles)
-    # Welding rounds positions to a grid relative to the object, so at 1e6 a few near-duplicate vertices can
-    # fall apart and the piece read as two big components: segmented all the same, each part labelled.
+    # Welding goes by distance relative to the object's size, so at 1e6 the piece is still one piece,
+    # labelled face by face as at the original coordinates.
+    assert len(np.unique(components.triangle_components(vertices, tris))) == 1
     result = seg.segment(vertices, tris, "sofa", classifiers, face_classifiers=faces)
-    assert len(result.face_labels()) == len(tris) and len(set(result.component_labels())) >= 2
+    assert "labelled face by face" in result.note
+    assert len(result.face_labels()) == len(tris) and len(set(face_roles(result))) >= 3
     # As one piece, the faces get the labels they get at the original coordinates.
     one = np.zeros(len(tris), np.int64)
     labels = []

@@ -18,6 +18,8 @@ CASES = {
     "x1e-3 (single precision)": lambda v: (v * np.float32(1e-3)).astype(np.float32),
     "x1e6 (single precision)": lambda v: (v * np.float32(1e6)).astype(np.float32),
     "x1e6 + 1e6": lambda v: v.astype(np.float64) * 1e6 + 1e6,
+    "x1e6 + 1e6 (single precision)": lambda v: (v * np.float32(1e6) + np.float32(1e6)).astype(np.float32),
+    "moved by 1e3 (1,000 times its size away)": lambda v: v.astype(np.float64) + 1e3 * np.ptp(v, axis=0).max(),
 }
 
 

@@ -206,9 +206,9 @@ def train(name: str, category_roles: tuple, models: list, context: bool, rounds:
 # (`--pooling`, pooling_gains): out of fold, with the shipped lambda and the context features, each category's
 # own models scored by a classifier trained on its own models against one trained on its whole family's, over
 # three assignments of the models to the folds, and pooled where that gains POOLING_MIN_GAIN:
-#   coffee_table 0.776 -> 0.813, wardrobe 0.935 -> 0.982, bookcase 0.752 -> 0.848; kept on their own:
-#   chair 0.788 (0.780 pooled), armchair 0.839 (0.838), dining_table 0.822 (0.823), desk 0.779 (0.766),
-#   cabinet 0.863 (0.868).
+#   coffee_table 0.776 -> 0.813, wardrobe 0.935 -> 0.985, bookcase 0.752 -> 0.862; kept on their own:
+#   chair 0.788 (0.792 pooled), armchair 0.861 (0.834), dining_table 0.822 (0.823), desk 0.779 (0.766),
+#   cabinet 0.870 (0.869).
 # One assignment alone is too noisy to choose by: the armchairs' gain was -0.08, +0.01 and +0.07 over three.
 # Why it can generalise: the votes lean on the context features (where a part sits in the object's box), and
 # a few models (3 wardrobes, 6 coffee tables, 8 bookcases) fix those thresholds to how these few are built.
