@@ -35,7 +35,10 @@ The file's own convention (the turn an importer already applies) is kept
 unless another reading scores better by a margin (`Margins`: to tip it onto
 a side, to turn it upside down, to face it another way), chosen with the
 weights on the train split: a file that is already right is not turned on a
-near tie.
+near tie. Where the up axis wins by less than the close-call margin
+(`Scorer.close_call`, chosen out of fold on the train split so that nearly
+every wrong up falls under it), the reason says so: the user is asked to
+check it, and to give the up axis where it stands wrong.
 
 Pure numpy.
 """
@@ -64,6 +67,7 @@ FLOOR = 0.02          # share of the height that touches the floor
 DEPTHS, BANDS = 8, 4  # front-to-back bins, height bands of the front features
 SIZE_WEIGHT = 2.0         # logit per unit of size misfit (capped at 1) taken off an up axis the size rules out
 BUNDLED = Path(__file__).resolve().parents[1] / "database" / "orientation"
+CLOSE_CALL_WORDS = "; a close call: give the up axis if it stands wrong"
 
 
 class OrientationError(ColorizerError):
@@ -105,6 +109,7 @@ class Orientation:
     source: str              # "given", "shape" (the scores decided), "convention" (kept: nothing beat it)
     margin: float            # up score over the best other up axis (logit; 0 when given)
     reason: str
+    close_call: bool = False  # the up axis was not given and won by less than the scorer's close-call margin
 
     @property
     def matrix(self) -> np.ndarray:
@@ -116,7 +121,7 @@ class Orientation:
 
     def as_json(self) -> dict:
         return {"up": self.up, "front": self.front, "source": self.source, "margin": round(self.margin, 3),
-                "reason": self.reason}
+                "close_call": self.close_call, "reason": self.reason}
 
 
 # --- what the shape says ---------------------------------------------------------------------------------
@@ -246,6 +251,7 @@ class Scorer:
     up: np.ndarray           # (1 + len(categories), n_up_features): shared weights, then each category's
     front: np.ndarray        # (1 + len(categories), n_front_features)
     margins: Margins
+    close_call: float        # an up axis found by less than this (logit) over the next one is a close call
 
     @classmethod
     def load(cls, folder: Path = BUNDLED) -> "Scorer":
@@ -255,7 +261,8 @@ class Scorer:
             margins = data["margins"]
             out = cls(tuple(data["categories"]), np.asarray(data["up"], dtype=np.float64),
                       np.asarray(data["front"], dtype=np.float64),
-                      Margins(float(margins["up"]), float(margins["flip"]), float(margins["front"])))
+                      Margins(float(margins["up"]), float(margins["flip"]), float(margins["front"])),
+                      float(data["close_call"]["margin"]))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise OrientationError(f"no usable orientation scorer at {path}: {exc}") from None
         if out.up.shape[0] != len(out.categories) + 1 or out.front.shape[0] != len(out.categories) + 1:
@@ -365,8 +372,9 @@ def find_in_samples(points, normal_sq, category: str | None, *, up: str | None =
     sources = {up_source, front_source}
     source = "shape" if "shape" in sources else ("convention" if "convention" in sources else "given")
     words = {"given": "as given", "convention": "the file's convention", "shape": "from the shape"}
-    return Orientation(up, front, source, float(margin),
-                       f"up {up} ({words[up_source]}), front {front} ({words[front_source]})")
+    close = up_source != "given" and margin < scorer.close_call
+    reason = f"up {up} ({words[up_source]}{CLOSE_CALL_WORDS if close else ''}), front {front} ({words[front_source]})"
+    return Orientation(up, front, source, float(margin), reason, close)
 
 
 def conventional_front(convention, up: str) -> str:

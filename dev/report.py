@@ -118,6 +118,32 @@ def segmentation(r) -> list:
                         for k, v in seg["targets"].items()]))
 
 
+def orientation(r) -> list:
+    o = r["segmentation"]["orientation"]
+    names = {"sh3d_test": "Sweet Home 3D test models", "sh3d_train": "Sweet Home 3D train models (fitted on)",
+             "kenney_furniture_kit": "Kenney Furniture Kit, held out", "quaternius": "Quaternius, held out"}
+    rows = [[names[s], f["models"], f["turned"], pct(f["up_accuracy"]), pct(f["front_accuracy"]), pct(f["strict"]),
+             pct(f["upright_kept"])] for s, f in o["per_source"].items()]
+    calls = [[names[s], pct(c["flagged"]), pct(c["wrong_up_flagged"]), pct(c["right_up_flagged"]),
+              pct(c["upright_files_flagged"]), pct(c["up_right_when_not_flagged"])]
+             for s, f in o["per_source"].items() if (c := f.get("close_call"))]
+    m, t = o["margins"], o["targets"]
+    return section(
+        "Which way a model stands and faces", o["command"], "segmentation",
+        "Its key `orientation`: every model is scaled to a unit box, so its size says nothing, and turned "
+        f"{o['turns_per_model']} ways, one per up axis, the fronts in turn. Up found, up and front found (a turn "
+        "that maps the model onto itself counts), the exact turn, and the share of right files left as they are "
+        f"(targets over the test models: up {pct(t['up_accuracy'], 0)}, front {pct(t['front_accuracy'], 0)}):",
+        table(["source", "models", "turned files", "up", "up and front", "exact", "right files kept"], rows)
+        + ["", f"A file's own convention is kept unless another reading wins by {m['up']:g} (onto a side), "
+           f"{m['flip']:g} (upside down) or {m['front']:g} (another front), margins chosen by cross-validation "
+           "on the train models. An up axis that wins by less than "
+           f"{o['close_call']['margin']:g} is a close call, and the output says so (chosen the same way). Close "
+           "calls over every file, the upright one and the turned:", ""]
+        + table(["source", "close calls", "of the wrong ups", "of the right ups", "of the upright files",
+                 "up right where not a close call"], calls))
+
+
 def evidence(r) -> list:
     e = r["evidence"]
     names = {"sh3d": "Sweet Home 3D", "kenney_furniture_kit": "Kenney (glTF)"}
@@ -476,7 +502,7 @@ def database(r) -> list:
            f"{swatches}."])
 
 
-SECTIONS = (segmentation, evidence, single_piece, psb, colorize, colorize_photo, photo_match, recommend, theme, theme_bound,
+SECTIONS = (segmentation, orientation, evidence, single_piece, psb, colorize, colorize_photo, photo_match, recommend, theme, theme_bound,
             theme_costs, palette_space, bench, database)
 
 

@@ -126,6 +126,8 @@ def test_fcol_segment_reads_a_turned_unit_box_file_as_the_upright_one(capfd, tmp
         assert (turned["orientation"]["up"], turned["orientation"]["front"]) == (up, front)
         assert f"up {up}" in turned["units"]["reason"]
         assert turned["faces"] == upright["faces"], (up, front)
+        # a close call says so in the reason the user reads, and only then
+        assert turned["orientation"]["close_call"] == (orientation.CLOSE_CALL_WORDS in turned["units"]["reason"])
         assert turned["units"]["unit"] == upright["units"]["unit"]
 
 
@@ -263,6 +265,40 @@ def test_the_shipped_scorer_holds_the_margins_its_cross_validation_chose():
     m = orientation.bundled().margins
     assert (m.up, m.flip, m.front) == (data["margins"]["up"], data["margins"]["flip"], data["margins"]["front"])
     assert len(curve) >= 25 and data["split"] == "train"
+
+
+def test_the_shipped_close_call_is_the_one_its_cross_validation_chose():
+    from dev.build.orientation import CLOSE_CALLS
+
+    data = json.loads((ROOT / "database" / "orientation" / "scorer.json").read_text(encoding="utf-8"))
+    chosen = data["close_call"]
+    assert orientation.bundled().close_call == chosen["margin"] and chosen["margin"] in CLOSE_CALLS
+    assert chosen["over"].endswith("out of fold") and chosen["wrong_up_flagged"] > chosen["right_up_flagged"]
+
+
+def test_a_close_call_says_so_turns_nothing_and_an_up_given_never_is_one():
+    from dataclasses import replace
+
+    vertices, triangles = upright_unit_box("sofa2")
+    points, normal_sq = orientation.surface_samples(vertices, triangles)
+    shipped = orientation.bundled()
+    found = orientation.find_in_samples(points, normal_sq, "sofa")
+    assert found.close_call == (found.margin < shipped.close_call)
+    for threshold, close in ((found.margin + 0.01, True), (found.margin - 0.01, False)):
+        read = orientation.find_in_samples(points, normal_sq, "sofa", scorer=replace(shipped, close_call=threshold))
+        assert read.close_call is close and read.as_json()["close_call"] is close
+        assert (orientation.CLOSE_CALL_WORDS in read.reason) is close, read.reason
+        assert (read.up, read.front, read.margin) == (found.up, found.front, found.margin)
+    told = orientation.find_in_samples(points, normal_sq, "sofa", up="+z", scorer=replace(shipped, close_call=1e9))
+    assert not told.close_call and orientation.CLOSE_CALL_WORDS not in told.reason
+
+
+def test_a_scorer_without_a_close_call_is_refused(tmp_path):
+    data = json.loads((ROOT / "database" / "orientation" / "scorer.json").read_text(encoding="utf-8"))
+    del data["close_call"]
+    (tmp_path / "scorer.json").write_text(json.dumps(data), encoding="utf-8")
+    with pytest.raises(orientation.OrientationError, match="no usable orientation scorer"):
+        orientation.Scorer.load(tmp_path)
 
 
 def test_a_scorer_without_margins_is_refused(tmp_path):

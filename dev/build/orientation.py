@@ -16,7 +16,10 @@ file's convention (core.orientation.Margins, of MARGINS), are chosen by
 5-fold cross-validation on the TRAIN models alone: every model of a held-out
 fold read in each of the 24 turns, the margins that find the most turned
 files plus keep the most upright ones as they are. The curve goes in
-scorer.json beside the weights. The test split, Kenney and Quaternius are
+scorer.json beside the weights. Last the close-call margin
+(core.orientation.Scorer.close_call), the same way: the one of CLOSE_CALLS
+that flags the most wrong up axes of the held-out folds' turned files less
+the share of right ones it flags too (Youden's J). The test split, Kenney and Quaternius are
 never fitted or chosen on: `python -m dev.eval.orientation` measures on
 them. Writes <out>/scorer.json.
 
@@ -43,6 +46,7 @@ from furniture_colorizer.core import orientation
 CS = (1.0, 3.0, 10.0)   # inverse regularisation strengths tried
 MARGINS = {"up": (0.0, 0.5, 1.0, 2.0, 3.0), "flip": (1.0, 2.0, 3.0, 4.0, 6.0), "front": (0.0, 0.5, 1.0, 2.0, 3.0)}
 FOLDS = 5
+CLOSE_CALLS = tuple(float(t) for t in np.round(np.arange(0.0, 4.01, 0.25), 2))
 SYMMETRY_SAMPLES = 3000
 SYMMETRY_TOLERANCE = 0.01   # mean closest-point distance, share of the box's diagonal
 SAMPLE_CACHE = CACHE / "orientation"
@@ -141,6 +145,36 @@ def outcomes(up_scores, front_scores, right, margins: orientation.Margins) -> tu
     return up_ok, both, kept
 
 
+def up_margins(up_scores, right, margins: orientation.Margins) -> list:
+    """(margin of the up axis found, whether it is right) for each turn of a file, as outcomes() reads it."""
+    all_turns, table, axes = orientation.turns(), residuals(), list(orientation.AXES)
+    out = []
+    for f, (up, _) in enumerate(all_turns):
+        seen_up = {t[0]: up_scores[axes.index(all_turns[table[f, k]][0])] for k, t in enumerate(all_turns)}
+        found_up, margin, _ = orientation.decide_up(seen_up, orientation.UP, margins)
+        # a symmetry that maps up onto found_up (a rug the other side up) is as right as up itself
+        same = any(right[table[f, k]] for k, t in enumerate(all_turns) if t[0] == found_up)
+        out.append((margin, found_up == up or bool(same)))
+    return out
+
+
+def choose_close_call(up_scores, right, margins: orientation.Margins) -> dict:
+    """The one of CLOSE_CALLS that flags the most wrong up axes less the share of right ones, with its shares."""
+    rows = np.array([row for u, r in zip(up_scores, right) for row in up_margins(u, r, margins)])
+    margin, ok = rows[:, 0], rows[:, 1].astype(bool)
+
+    def shares(t):
+        return float((margin[~ok] < t).mean()) if (~ok).any() else 0.0, float((margin[ok] < t).mean())
+
+    t = max(CLOSE_CALLS, key=lambda t: (shares(t)[0] - shares(t)[1], -t))
+    wrong, right_flagged = shares(t)
+    return {"margin": t, "wrong_up_flagged": round(wrong, 4), "right_up_flagged": round(right_flagged, 4),
+            "flagged": round(float((margin < t).mean()), 4),
+            "up_right_when_not_flagged": round(float(ok[margin >= t].mean()), 4) if (margin >= t).any() else None,
+            "chosen_by": "most wrong up axes flagged less right ones flagged",
+            "over": "every turn of every train model, out of fold"}
+
+
 def trade_off(up_scores, front_scores, right, margins: orientation.Margins) -> dict:
     """up and front accuracy over every turn of every model, and the share of upright files kept."""
     up_ok, both, kept = zip(*(outcomes(u, f, r, margins) for u, f, r in zip(up_scores, front_scores, right)))
@@ -159,7 +193,7 @@ def fitted_scores(train, apply, up_rows, front_rows, up_right, front_right, cats
 
 
 def cross_validate(up_rows, front_rows, up_right, front_right, right, cats, categories, log=print) -> tuple:
-    """(C, margins, the trade-off curve) chosen on out-of-fold scores of the train models.
+    """(C, margins, the trade-off curve, the close call) chosen on out-of-fold scores of the train models.
 
     C first, by how often the best up and the best front of the upright model are right; then the margins
     that find the most turned files plus keep the most upright ones (ties: the most up axes found).
@@ -187,7 +221,9 @@ def cross_validate(up_rows, front_rows, up_right, front_right, right, cats, cate
                       **trade_off(ups, fronts, right, orientation.Margins(up, flip, front))})
     chosen = max(curve, key=lambda r: (r["front_accuracy"] + r["upright_kept"], r["up_accuracy"]))
     log(f"  margins {chosen}")
-    return c, chosen, curve
+    close = choose_close_call(ups, right, orientation.Margins(chosen["up"], chosen["flip"], chosen["front"]))
+    log(f"  close call {close}")
+    return c, chosen, curve, close
 
 
 def build(models: Path, out: Path, log=print) -> dict:
@@ -207,11 +243,12 @@ def build(models: Path, out: Path, log=print) -> dict:
                                   for u in orientation.AXES]))
         front_right.append(ok[zs])
     categories = sorted(set(cats))
-    c, chosen, curve = cross_validate(up_rows, front_rows, up_right, front_right, right, cats, categories, log)
+    c, chosen, curve, close = cross_validate(up_rows, front_rows, up_right, front_right, right, cats, categories, log)
     zs_rows = [r[zs] for r in front_rows]
     scorer = {"schema": "furniture_colorizer.orientation_scorer", "version": 2, "built_by": "dev.build.orientation",
               "C": c, "split": "train", "models": len(ids), "categories": categories,
               "margins": {k: chosen[k] for k in ("up", "flip", "front")},
+              "close_call": close,
               "cross_validated": {"folds": FOLDS, "over": "every turn of every train model, out of fold",
                                   "chosen": chosen, "curve": curve},
               "up": np.round(fit(up_rows, up_right, categories, cats, c), 6).tolist(),

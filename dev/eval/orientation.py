@@ -13,7 +13,10 @@ convention (+z, -y), must give the turn back. A turn that maps the model
 onto itself (dev.build.orientation.symmetric_turns: a table from its other
 long side) counts as found, as the parts and colours it leads to are the
 same; `strict` counts only the exact turn. `upright_kept`: the share of the
-models, unit-scaled but not turned, that are left as they are.
+models, unit-scaled but not turned, that are left as they are. `close_call`:
+how many readings the product calls a close call (core.orientation: the up
+axis found by less than the scorer's close-call margin), among the wrong up
+axes and among the right ones, and how often up is right where it does not.
 
 Each model is sampled once (dev.build.orientation.model_samples, cached
 under .cache/orientation/ by the mesh's bytes); a turned file's samples are
@@ -62,31 +65,34 @@ def turned_samples(points, normal_sq, up: str, front: str) -> tuple:
 
 
 def evaluate_model(vertices, triangles, category: str, k: int, n_turns: int, margins: list) -> tuple:
-    """[(up found, front found, exact) per turn] and whether the upright file is left as it is, per margins."""
+    """[(up found, front found, exact) per turn] and whether the upright file is left as it is, per margins;
+    [(a close call, up found) per file, the upright one first] at the first margins."""
     points, normal_sq, right = model_samples(vertices, triangles)
     scorer = orientation.bundled()
     all_turns, table = orientation.turns(), residuals()
     files = [(orientation.UP, orientation.FRONT)]
     files += [(up, orientation.fronts_of(up)[(k + j) % 4]) for j, up in enumerate(list(orientation.AXES)[:n_turns])]
-    rows, kept = [[] for _ in margins], []
+    rows, kept, close = [[] for _ in margins], [], []
     for n, (up, front) in enumerate(files):
         file_samples = turned_samples(points, normal_sq, up, front)
         up_scores = orientation.up_scores(*file_samples, category, scorer)
         front_scores = {}
         for m, margin in enumerate(margins):
-            found_up = orientation.decide_up(up_scores, orientation.UP, margin)[0]
+            found_up, up_margin, _ = orientation.decide_up(up_scores, orientation.UP, margin)
             if found_up not in front_scores:
                 front_scores[found_up] = orientation.front_scores(*file_samples, found_up, category, scorer)
             found = (found_up, orientation.decide_front(front_scores[found_up], orientation.conventional_front(
                 (orientation.UP, orientation.FRONT), found_up), margin)[0])
-            if n == 0:
-                kept.append(found == (orientation.UP, orientation.FRONT))
-                continue
             # the turn from the true frame to the one found; a symmetry of the model is as good as none
             match = bool(right[table[all_turns.index((up, front)), all_turns.index(found)]])
             exact = found == (up, front)
+            if m == 0:
+                close.append((up_margin < scorer.close_call, exact or found[0] == up or match))
+            if n == 0:
+                kept.append(found == (orientation.UP, orientation.FRONT))
+                continue
             rows[m].append((exact or found[0] == up or match, exact or match, exact))
-    return rows, kept
+    return rows, kept, close
 
 
 def summary(rows, kept, split) -> dict:
@@ -95,6 +101,17 @@ def summary(rows, kept, split) -> dict:
             "front_accuracy": round(float((r[:, 0] & r[:, 1]).mean()), 4),
             "strict": round(float(r[:, 2].mean()), 4), "upright_kept": round(float(np.mean(kept)), 4),
             "fitted_on": split == "train"}
+
+
+def close_call_summary(close, per_model: int) -> dict:
+    """Shares of close calls over every file (the upright one and the turned), by whether up was found."""
+    c = np.array(close, dtype=bool)
+    flagged, ok = c[:, 0], c[:, 1]
+    upright = np.arange(len(c)) % per_model == 0
+    share = lambda a: round(float(a.mean()), 4) if len(a) else None
+    return {"files": len(c), "flagged": share(flagged), "wrong_up_flagged": share(flagged[~ok]),
+            "right_up_flagged": share(flagged[ok]), "upright_files_flagged": share(flagged[upright]),
+            "up_right_when_not_flagged": share(ok[~flagged])}
 
 
 def main(argv=None) -> int:
@@ -107,16 +124,17 @@ def main(argv=None) -> int:
     margins = [scorer.margins] + [orientation.Margins(*m) for m in CURVE if orientation.Margins(*m) != scorer.margins]
     per_source, curve = {}, {f"{m.up}/{m.flip}/{m.front}": {} for m in margins}
     for name, folder, split in SOURCES:
-        rows, kept = [[] for _ in margins], [[] for _ in margins]
+        rows, kept, close = [[] for _ in margins], [[] for _ in margins], []
         for k, (record, arrays) in enumerate(library_models(folder, name, log=lambda s: print(s, file=sys.stderr))):
             if split is not None and record["split"] != split:
                 continue
-            found, left = evaluate_model(arrays["vertices"], arrays["triangles"], record["category"], k,
-                                         args.turns, margins)
+            found, left, calls = evaluate_model(arrays["vertices"], arrays["triangles"], record["category"], k,
+                                                args.turns, margins)
+            close.extend(calls)
             for m in range(len(margins)):
                 rows[m].extend(found[m])
                 kept[m].append(left[m])
-        per_source[name] = summary(rows[0], kept[0], split)
+        per_source[name] = {**summary(rows[0], kept[0], split), "close_call": close_call_summary(close, args.turns + 1)}
         for m, margin in enumerate(margins):
             s = summary(rows[m], kept[m], split)
             curve[f"{margin.up}/{margin.flip}/{margin.front}"][name] = {key: s[key] for key in ("up_accuracy", "front_accuracy", "upright_kept")}
@@ -128,6 +146,8 @@ def main(argv=None) -> int:
               "targets": {"up_accuracy": 0.98, "front_accuracy": 0.90},
               "margins": {"up": scorer.margins.up, "flip": scorer.margins.flip, "front": scorer.margins.front,
                           "chosen_on": "5-fold cross-validation on the train split (dev.build.orientation)"},
+              "close_call": {"margin": scorer.close_call, **per_source["sh3d_test"]["close_call"],
+                             "chosen_on": "out of fold on the train split (dev.build.orientation)"},
               "per_source": per_source,
               "trade_off": {"by": "margins up/flip/front (logit); the first is the scorer's", "curve": curve},
               "models": sum(s["models"] for s in per_source.values()),
