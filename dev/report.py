@@ -127,6 +127,14 @@ def orientation(r) -> list:
     calls = [[names[s], pct(c["flagged"]), pct(c["wrong_up_flagged"]), pct(c["right_up_flagged"]),
               pct(c["upright_files_flagged"]), pct(c["up_right_when_not_flagged"])]
              for s, f in o["per_source"].items() if (c := f.get("close_call"))]
+    held = ("sh3d_test", "kenney_furniture_kit", "quaternius")
+    families = sorted({f for s in held for f in o["per_source"][s].get("by_family", {})})
+
+    def cell(source, f):
+        g = o["per_source"][source].get("by_family", {}).get(f)
+        return f"{pct(g['up_accuracy'], 0)} / {pct(g['front_accuracy'], 0)} ({g['turned']})" if g else ""
+
+    by_family = [[f.replace("/", ", ").replace("_", " "), *(cell(s, f) for s in held)] for f in families]
     m, t = o["margins"], o["targets"]
     return section(
         "Which way a model stands and faces", o["command"], "segmentation",
@@ -141,7 +149,9 @@ def orientation(r) -> list:
            f"{o['close_call']['margin']:g} is a close call, and the output says so (chosen the same way). Close "
            "calls over every file, the upright one and the turned:", ""]
         + table(["source", "close calls", "of the wrong ups", "of the right ups", "of the upright files",
-                 "up right where not a close call"], calls))
+                 "up right where not a close call"], calls)
+        + (["", "Up / up and front found per family of categories with the same part roles (turned files):", ""]
+           + table(["family", "Sweet Home 3D test", "Kenney", "Quaternius"], by_family) if families else []))
 
 
 def evidence(r) -> list:

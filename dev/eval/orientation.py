@@ -13,7 +13,9 @@ convention (+z, -y), must give the turn back. A turn that maps the model
 onto itself (dev.build.orientation.symmetric_turns: a table from its other
 long side) counts as found, as the parts and colours it leads to are the
 same; `strict` counts only the exact turn. `upright_kept`: the share of the
-models, unit-scaled but not turned, that are left as they are. `close_call`:
+models, unit-scaled but not turned, that are left as they are; the same per
+category in `by_category`, and per family of categories with the same part roles (the cases share
+theirs) in `by_family`. `close_call`:
 how many readings the product calls a close call (core.orientation: the up
 axis found by less than the scorer's close-call margin), among the wrong up
 axes and among the right ones, and how often up is right where it does not.
@@ -48,7 +50,7 @@ from dev.build.orientation import model_samples, residuals
 from dev.files import write_json
 from dev.paths import MODELS, OUTSIDE_MODELS, REPORTS
 from dev.train.segmentation import library_models
-from furniture_colorizer.core import orientation
+from furniture_colorizer.core import orientation, roles
 
 SOURCES = (("sh3d_test", MODELS, "test"), ("sh3d_train", MODELS, "train"),
            ("kenney_furniture_kit", OUTSIDE_MODELS / "kenney_furniture_kit", None),
@@ -103,6 +105,22 @@ def summary(rows, kept, split) -> dict:
             "fitted_on": split == "train"}
 
 
+def family(category: str) -> str:
+    """The categories with the same part roles as `category` (core/roles.py), joined: one family, one name."""
+    vocabulary = roles.category(category).roles
+    return "/".join(c for c in roles.FURNITURE if roles.category(c).roles == vocabulary)
+
+
+def by_group(by_category: dict, group, split) -> dict:
+    """summary() per group of categories, from {category: (rows, kept)}."""
+    grouped = {}
+    for c in sorted(by_category):
+        rows, kept = grouped.setdefault(group(c), ([], []))
+        rows.extend(by_category[c][0])
+        kept.extend(by_category[c][1])
+    return {g: {k: v for k, v in summary(*grouped[g], split).items() if k != "fitted_on"} for g in sorted(grouped)}
+
+
 def close_call_summary(close, per_model: int) -> dict:
     """Shares of close calls over every file (the upright one and the turned), by whether up was found."""
     c = np.array(close, dtype=bool)
@@ -124,17 +142,22 @@ def main(argv=None) -> int:
     margins = [scorer.margins] + [orientation.Margins(*m) for m in CURVE if orientation.Margins(*m) != scorer.margins]
     per_source, curve = {}, {f"{m.up}/{m.flip}/{m.front}": {} for m in margins}
     for name, folder, split in SOURCES:
-        rows, kept, close = [[] for _ in margins], [[] for _ in margins], []
+        rows, kept, close, by_category = [[] for _ in margins], [[] for _ in margins], [], {}
         for k, (record, arrays) in enumerate(library_models(folder, name, log=lambda s: print(s, file=sys.stderr))):
             if split is not None and record["split"] != split:
                 continue
             found, left, calls = evaluate_model(arrays["vertices"], arrays["triangles"], record["category"], k,
                                                 args.turns, margins)
             close.extend(calls)
+            category = by_category.setdefault(record["category"], ([], []))
+            category[0].extend(found[0])
+            category[1].append(left[0])
             for m in range(len(margins)):
                 rows[m].extend(found[m])
                 kept[m].append(left[m])
-        per_source[name] = {**summary(rows[0], kept[0], split), "close_call": close_call_summary(close, args.turns + 1)}
+        per_source[name] = {**summary(rows[0], kept[0], split), "close_call": close_call_summary(close, args.turns + 1),
+                            "by_category": by_group(by_category, lambda c: c, split),
+                            "by_family": by_group(by_category, family, split)}
         for m, margin in enumerate(margins):
             s = summary(rows[m], kept[m], split)
             curve[f"{margin.up}/{margin.flip}/{margin.front}"][name] = {key: s[key] for key in ("up_accuracy", "front_accuracy", "upright_kept")}
