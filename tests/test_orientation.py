@@ -293,17 +293,10 @@ def test_a_close_call_says_so_turns_nothing_and_an_up_given_never_is_one():
     assert not told.close_call and orientation.CLOSE_CALL_WORDS not in told.reason
 
 
-def test_a_scorer_without_a_close_call_is_refused(tmp_path):
+@pytest.mark.parametrize("key", ["margins", "close_call"])
+def test_a_scorer_without_its_margins_is_refused(tmp_path, key):
     data = json.loads((ROOT / "database" / "orientation" / "scorer.json").read_text(encoding="utf-8"))
-    del data["close_call"]
-    (tmp_path / "scorer.json").write_text(json.dumps(data), encoding="utf-8")
-    with pytest.raises(orientation.OrientationError, match="no usable orientation scorer"):
-        orientation.Scorer.load(tmp_path)
-
-
-def test_a_scorer_without_margins_is_refused(tmp_path):
-    data = json.loads((ROOT / "database" / "orientation" / "scorer.json").read_text(encoding="utf-8"))
-    del data["margins"]
+    del data[key]
     (tmp_path / "scorer.json").write_text(json.dumps(data), encoding="utf-8")
     with pytest.raises(orientation.OrientationError, match="no usable orientation scorer"):
         orientation.Scorer.load(tmp_path)
