@@ -36,9 +36,9 @@ unless another reading scores better by a margin (`Margins`: to tip it onto
 a side, to turn it upside down, to face it another way), chosen with the
 weights on the train split: a file that is already right is not turned on a
 near tie. Where the up axis wins by less than the close-call margin
-(`Scorer.close_call`, chosen out of fold on the train split so that nearly
-every wrong up falls under it), the reason says so: the user is asked to
-check it, and to give the up axis where it stands wrong.
+(`Scorer.close_call`, chosen out of fold on the train split to flag the
+most wrong up axes and the fewest right ones), the reason says so: the user
+is asked to check it, and to give the up axis where it stands wrong.
 
 Pure numpy.
 """

@@ -19,8 +19,8 @@ files plus keep the most upright ones as they are. The curve goes in
 scorer.json beside the weights. Last the close-call margin
 (core.orientation.Scorer.close_call), the same way: the one of CLOSE_CALLS
 that flags the most wrong up axes of the held-out folds' turned files less
-the share of right ones it flags too (Youden's J). The test split, Kenney and Quaternius are
-never fitted or chosen on: `python -m dev.eval.orientation` measures on
+the share of right ones it flags too (Youden's J). The test split, Kenney
+and Quaternius are never fitted or chosen on: `python -m dev.eval.orientation` measures on
 them. Writes <out>/scorer.json.
 
 The models' surface samples and symmetries are cached under
@@ -123,17 +123,19 @@ def residuals() -> np.ndarray:
 
 
 def outcomes(up_scores, front_scores, right, margins: orientation.Margins) -> tuple:
-    """(up found, up and front found) per turn of a file, and whether the upright file is kept.
+    """(up found, up and front found) per turn of a file, whether the upright file is kept, and the margin
+    of each up axis found (what a close call is judged by).
 
     `up_scores` (one per axis) and `front_scores` (one per turn) are the upright model's; a file turned
     by f reads candidate t as the upright model read in turn residuals()[f, t], so its scores are these,
     re-indexed (the features are the same numbers).
     """
     all_turns, table, axes = orientation.turns(), residuals(), list(orientation.AXES)
-    up_ok, both, kept = [], [], False
+    up_ok, both, kept, up_margin = [], [], False, []
     for f, (up, front) in enumerate(all_turns):
         seen_up = {t[0]: up_scores[axes.index(all_turns[table[f, k]][0])] for k, t in enumerate(all_turns)}
-        found_up = orientation.decide_up(seen_up, orientation.UP, margins)[0]
+        found_up, margin, _ = orientation.decide_up(seen_up, orientation.UP, margins)
+        up_margin.append(margin)
         fronts = {t[1]: front_scores[table[f, k]] for k, t in enumerate(all_turns) if t[0] == found_up}
         found = (found_up, orientation.decide_front(fronts, orientation.conventional_front(
             (orientation.UP, orientation.FRONT), found_up), margins)[0])
@@ -142,26 +144,14 @@ def outcomes(up_scores, front_scores, right, margins: orientation.Margins) -> tu
         both.append(bool(right[residual]))
         if (up, front) == (orientation.UP, orientation.FRONT):
             kept = found == (orientation.UP, orientation.FRONT)
-    return up_ok, both, kept
+    return up_ok, both, kept, up_margin
 
 
-def up_margins(up_scores, right, margins: orientation.Margins) -> list:
-    """(margin of the up axis found, whether it is right) for each turn of a file, as outcomes() reads it."""
-    all_turns, table, axes = orientation.turns(), residuals(), list(orientation.AXES)
-    out = []
-    for f, (up, _) in enumerate(all_turns):
-        seen_up = {t[0]: up_scores[axes.index(all_turns[table[f, k]][0])] for k, t in enumerate(all_turns)}
-        found_up, margin, _ = orientation.decide_up(seen_up, orientation.UP, margins)
-        # a symmetry that maps up onto found_up (a rug the other side up) is as right as up itself
-        same = any(right[table[f, k]] for k, t in enumerate(all_turns) if t[0] == found_up)
-        out.append((margin, found_up == up or bool(same)))
-    return out
-
-
-def choose_close_call(up_scores, right, margins: orientation.Margins) -> dict:
+def choose_close_call(up_scores, front_scores, right, margins: orientation.Margins) -> dict:
     """The one of CLOSE_CALLS that flags the most wrong up axes less the share of right ones, with its shares."""
-    rows = np.array([row for u, r in zip(up_scores, right) for row in up_margins(u, r, margins)])
-    margin, ok = rows[:, 0], rows[:, 1].astype(bool)
+    found = [outcomes(u, f, r, margins) for u, f, r in zip(up_scores, front_scores, right)]
+    ok = np.concatenate([o[0] for o in found]).astype(bool)
+    margin = np.concatenate([o[3] for o in found])
 
     def shares(t):
         return float((margin[~ok] < t).mean()) if (~ok).any() else 0.0, float((margin[ok] < t).mean())
@@ -177,7 +167,7 @@ def choose_close_call(up_scores, right, margins: orientation.Margins) -> dict:
 
 def trade_off(up_scores, front_scores, right, margins: orientation.Margins) -> dict:
     """up and front accuracy over every turn of every model, and the share of upright files kept."""
-    up_ok, both, kept = zip(*(outcomes(u, f, r, margins) for u, f, r in zip(up_scores, front_scores, right)))
+    up_ok, both, kept, _ = zip(*(outcomes(u, f, r, margins) for u, f, r in zip(up_scores, front_scores, right)))
     return {"up_accuracy": round(float(np.mean(up_ok)), 4), "front_accuracy": round(float(np.mean(both)), 4),
             "upright_kept": round(float(np.mean(kept)), 4)}
 
@@ -221,7 +211,7 @@ def cross_validate(up_rows, front_rows, up_right, front_right, right, cats, cate
                       **trade_off(ups, fronts, right, orientation.Margins(up, flip, front))})
     chosen = max(curve, key=lambda r: (r["front_accuracy"] + r["upright_kept"], r["up_accuracy"]))
     log(f"  margins {chosen}")
-    close = choose_close_call(ups, right, orientation.Margins(chosen["up"], chosen["flip"], chosen["front"]))
+    close = choose_close_call(ups, fronts, right, orientation.Margins(chosen["up"], chosen["flip"], chosen["front"]))
     log(f"  close call {close}")
     return c, chosen, curve, close
 
