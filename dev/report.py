@@ -123,7 +123,9 @@ def orientation(r) -> list:
     names = {"sh3d_test": "Sweet Home 3D test models", "sh3d_train": "Sweet Home 3D train models (fitted on)",
              "kenney_furniture_kit": "Kenney Furniture Kit, held out", "quaternius": "Quaternius, held out"}
     rows = [[names[s], f["models"], f["turned"], pct(f["up_accuracy"]), pct(f["front_accuracy"]), pct(f["strict"]),
-             pct(f["upright_kept"])] for s, f in o["per_source"].items()]
+             pct(f["upright_kept"]),
+             f"{pct(u['up_accuracy'])} / {pct(u['front_accuracy'])}" if (u := f.get("in_own_unit")) else ""]
+            for s, f in o["per_source"].items()]
     calls = [[names[s], pct(c["flagged"]), pct(c["wrong_up_flagged"]), pct(c["right_up_flagged"]),
               pct(c["upright_files_flagged"]), pct(c["up_right_when_not_flagged"])]
              for s, f in o["per_source"].items() if (c := f.get("close_call"))]
@@ -141,8 +143,10 @@ def orientation(r) -> list:
         "Its key `orientation`: every model is scaled to a unit box, so its size says nothing, and turned "
         f"{o['turns_per_model']} ways, one per up axis, the fronts in turn. Up found, up and front found (a turn "
         "that maps the model onto itself counts), the exact turn, and the share of right files left as they are "
-        f"(targets over the test models: up {pct(t['up_accuracy'], 0)}, front {pct(t['front_accuracy'], 0)}):",
-        table(["source", "models", "turned files", "up", "up and front", "exact", "right files kept"], rows)
+        f"(targets over the test models: up {pct(t['up_accuracy'], 0)}, front {pct(t['front_accuracy'], 0)}). The "
+        "last column reads the same files in their own unit, where the category's usual size is weighed too:",
+        table(["source", "models", "turned files", "up", "up and front", "exact", "right files kept",
+               "up / up and front in the file's own unit"], rows)
         + ["", f"A file's own convention is kept unless another reading wins by {m['up']:g} (onto a side), "
            f"{m['flip']:g} (upside down) or {m['front']:g} (another front), margins chosen by cross-validation "
            "on the train models. An up axis that wins by less than "

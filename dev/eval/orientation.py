@@ -13,7 +13,9 @@ convention (+z, -y), must give the turn back. A turn that maps the model
 onto itself (dev.build.orientation.symmetric_turns: a table from its other
 long side) counts as found, as the parts and colours it leads to are the
 same; `strict` counts only the exact turn. `upright_kept`: the share of the
-models, unit-scaled but not turned, that are left as they are; the same per
+models, unit-scaled but not turned, that are left as they are. `in_own_unit`:
+the same files in the library's unit, where the category's usual size
+helps (core/units.up_misfits, as read_pose reads a real file); the same per
 category in `by_category`, and per family of categories with the same part roles (the cases share
 theirs) in `by_family`. `close_call`:
 how many readings the product calls a close call (core.orientation: the up
@@ -50,7 +52,7 @@ from dev.build.orientation import model_samples, residuals
 from dev.files import write_json
 from dev.paths import MODELS, OUTSIDE_MODELS, REPORTS
 from dev.train.segmentation import library_models
-from furniture_colorizer.core import orientation, roles
+from furniture_colorizer.core import object_category, orientation, roles, units
 
 SOURCES = (("sh3d_test", MODELS, "test"), ("sh3d_train", MODELS, "train"),
            ("kenney_furniture_kit", OUTSIDE_MODELS / "kenney_furniture_kit", None),
@@ -67,20 +69,25 @@ def turned_samples(points, normal_sq, up: str, front: str) -> tuple:
 
 
 def evaluate_model(vertices, triangles, category: str, k: int, n_turns: int, margins: list) -> tuple:
-    """[(up found, front found, exact) per turn] and whether the upright file is left as it is, per margins;
-    [(a close call, up found) per file, the upright one first] at the first margins."""
+    """[(up found, front found, exact) per turn] and whether the upright file is left as it is, per margins,
+    then once more at the first margins with the file in its own unit (the category's usual size read too,
+    as core.orientation.read_pose does); [(a close call, up found) per file, the upright one first] at the
+    first margins."""
     points, normal_sq, right = model_samples(vertices, triangles)
+    extents = np.ptp(np.asarray(vertices, dtype=np.float64), axis=0)
+    sized = category in object_category.SIZES
     scorer = orientation.bundled()
     all_turns, table = orientation.turns(), residuals()
     files = [(orientation.UP, orientation.FRONT)]
     files += [(up, orientation.fronts_of(up)[(k + j) % 4]) for j, up in enumerate(list(orientation.AXES)[:n_turns])]
-    rows, kept, close = [[] for _ in margins], [], []
+    rows, kept, close = [[] for _ in range(len(margins) + 1)], [False] * (len(margins) + 1), []
     for n, (up, front) in enumerate(files):
         file_samples = turned_samples(points, normal_sq, up, front)
         up_scores = orientation.up_scores(*file_samples, category, scorer)
+        misfit = units.up_misfits(np.abs(orientation.rotation(up, front)).T @ extents, category) if sized else None
         front_scores = {}
-        for m, margin in enumerate(margins):
-            found_up, up_margin, _ = orientation.decide_up(up_scores, orientation.UP, margin)
+        for m, (margin, size_misfit) in enumerate([(m, None) for m in margins] + [(margins[0], misfit)]):
+            found_up, up_margin, _ = orientation.decide_up(up_scores, orientation.UP, margin, size_misfit=size_misfit)
             if found_up not in front_scores:
                 front_scores[found_up] = orientation.front_scores(*file_samples, found_up, category, scorer)
             found = (found_up, orientation.decide_front(front_scores[found_up], orientation.conventional_front(
@@ -91,7 +98,7 @@ def evaluate_model(vertices, triangles, category: str, k: int, n_turns: int, mar
             if m == 0:
                 close.append((up_margin < scorer.close_call, exact or found[0] == up or match))
             if n == 0:
-                kept.append(found == (orientation.UP, orientation.FRONT))
+                kept[m] = found == (orientation.UP, orientation.FRONT)
                 continue
             rows[m].append((exact or found[0] == up or match, exact or match, exact))
     return rows, kept, close
@@ -142,7 +149,7 @@ def main(argv=None) -> int:
     margins = [scorer.margins] + [orientation.Margins(*m) for m in CURVE if orientation.Margins(*m) != scorer.margins]
     per_source, curve = {}, {f"{m.up}/{m.flip}/{m.front}": {} for m in margins}
     for name, folder, split in SOURCES:
-        rows, kept, close, by_category = [[] for _ in margins], [[] for _ in margins], [], {}
+        rows, kept, close, by_category = [[] for _ in range(len(margins) + 1)], [[] for _ in range(len(margins) + 1)], [], {}
         for k, (record, arrays) in enumerate(library_models(folder, name, log=lambda s: print(s, file=sys.stderr))):
             if split is not None and record["split"] != split:
                 continue
@@ -152,10 +159,11 @@ def main(argv=None) -> int:
             category = by_category.setdefault(record["category"], ([], []))
             category[0].extend(found[0])
             category[1].append(left[0])
-            for m in range(len(margins)):
+            for m in range(len(margins) + 1):
                 rows[m].extend(found[m])
                 kept[m].append(left[m])
         per_source[name] = {**summary(rows[0], kept[0], split), "close_call": close_call_summary(close, args.turns + 1),
+                            "in_own_unit": {k: v for k, v in summary(rows[-1], kept[-1], split).items() if k != "fitted_on"},
                             "by_category": by_group(by_category, lambda c: c, split),
                             "by_family": by_group(by_category, family, split)}
         for m, margin in enumerate(margins):
