@@ -516,8 +516,8 @@ def database(r) -> list:
            f"{swatches}."])
 
 
-SECTIONS = (segmentation, orientation, evidence, single_piece, psb, colorize, colorize_photo, photo_match, recommend, theme, theme_bound,
-            theme_costs, palette_space, bench, database)
+SECTIONS = (segmentation, orientation, evidence, single_piece, psb, colorize, colorize_photo, photo_match, recommend,
+            theme, theme_bound, theme_costs, palette_space, bench, database)
 
 
 def evaluation(reports: dict) -> str:

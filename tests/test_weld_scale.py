@@ -2,8 +2,9 @@
 micrometres, at the origin or far from it, has the same pieces.
 
 The tolerance is a share of the bounding-box diagonal and vertices weld by their distance (core/components.py),
-so scaling a mesh scales the tolerance alike and moving it changes no distance. The models are the tests' library (real SH3D furniture, committed), at
-scale 1 exactly the components the library was built with (the ones the shipped classifiers learnt from).
+so scaling a mesh scales the tolerance alike and moving it changes no distance. The models are the tests'
+library (real SH3D furniture, committed), at scale 1 exactly the components the library was built with (the
+ones the shipped classifiers learnt from).
 """
 
 from pathlib import Path

@@ -13,14 +13,14 @@ convention (+z, -y), must give the turn back. A turn that maps the model
 onto itself (dev.build.orientation.symmetric_turns: a table from its other
 long side) counts as found, as the parts and colours it leads to are the
 same; `strict` counts only the exact turn. `upright_kept`: the share of the
-models, unit-scaled but not turned, that are left as they are. `in_own_unit`:
-the same files in the library's unit, where the category's usual size
-helps (core/units.up_misfits, as read_pose reads a real file); the same per
-category in `by_category`, and per family of categories with the same part roles (the cases share
-theirs) in `by_family`. `close_call`:
-how many readings the product calls a close call (core.orientation: the up
-axis found by less than the scorer's close-call margin), among the wrong up
-axes and among the right ones, and how often up is right where it does not.
+models, unit-scaled but not turned, that are left as they are. The same
+figures per category (`by_category`) and per family of categories with the
+same part roles (`by_family`: the cases share theirs). `in_own_unit`: the
+same files in the library's unit, the category's usual size weighed too
+(core/units.up_misfits, as read_pose reads a real file). `close_call`: how
+many readings the product calls a close call (core.orientation: the up axis
+found by less than the scorer's close-call margin), among the wrong up axes
+and among the right ones, and how often up is right where it does not.
 
 Each model is sampled once (dev.build.orientation.model_samples, cached
 under .cache/orientation/ by the mesh's bytes); a turned file's samples are
@@ -86,7 +86,7 @@ def evaluate_model(vertices, triangles, category: str, k: int, n_turns: int, mar
         up_scores = orientation.up_scores(*file_samples, category, scorer)
         misfit = units.up_misfits(np.abs(orientation.rotation(up, front)).T @ extents, category) if sized else None
         front_scores = {}
-        for m, (margin, size_misfit) in enumerate([(m, None) for m in margins] + [(margins[0], misfit)]):
+        for m, (margin, size_misfit) in enumerate([(each, None) for each in margins] + [(margins[0], misfit)]):
             found_up, up_margin, _ = orientation.decide_up(up_scores, orientation.UP, margin, size_misfit=size_misfit)
             if found_up not in front_scores:
                 front_scores[found_up] = orientation.front_scores(*file_samples, found_up, category, scorer)
@@ -149,7 +149,8 @@ def main(argv=None) -> int:
     margins = [scorer.margins] + [orientation.Margins(*m) for m in CURVE if orientation.Margins(*m) != scorer.margins]
     per_source, curve = {}, {f"{m.up}/{m.flip}/{m.front}": {} for m in margins}
     for name, folder, split in SOURCES:
-        rows, kept, close, by_category = [[] for _ in range(len(margins) + 1)], [[] for _ in range(len(margins) + 1)], [], {}
+        readings = len(margins) + 1  # each margin setting, then the scorer's in the file's own unit
+        rows, kept, close, by_category = [[] for _ in range(readings)], [[] for _ in range(readings)], [], {}
         for k, (record, arrays) in enumerate(library_models(folder, name, log=lambda s: print(s, file=sys.stderr))):
             if split is not None and record["split"] != split:
                 continue
@@ -159,11 +160,13 @@ def main(argv=None) -> int:
             category = by_category.setdefault(record["category"], ([], []))
             category[0].extend(found[0])
             category[1].append(left[0])
-            for m in range(len(margins) + 1):
+            for m in range(readings):
                 rows[m].extend(found[m])
                 kept[m].append(left[m])
-        per_source[name] = {**summary(rows[0], kept[0], split), "close_call": close_call_summary(close, args.turns + 1),
-                            "in_own_unit": {k: v for k, v in summary(rows[-1], kept[-1], split).items() if k != "fitted_on"},
+        per_source[name] = {**summary(rows[0], kept[0], split),
+                            "close_call": close_call_summary(close, args.turns + 1),
+                            "in_own_unit": {k: v for k, v in summary(rows[-1], kept[-1], split).items()
+                                            if k != "fitted_on"},
                             "by_category": by_group(by_category, lambda c: c, split),
                             "by_family": by_group(by_category, family, split)}
         for m, margin in enumerate(margins):
